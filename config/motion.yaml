@@ -21,3 +21,7 @@
       # s; assumed: twice the 0.1 s period of a slow (10 Hz) teleoperation publisher, so one
       # lost command does not stop the arm, yet it brakes soon after the commands stop.
       velocity_command_timeout: 0.2
+      # s; assumed: the longest motion a goal or trajectory may take; one that needs longer
+      # (a very small velocity_scaling, a far-off time_from_start) is refused. An hour is
+      # far beyond any cell's cycle; ruckig itself cannot plan beyond 7.6e3 s.
+      max_duration: 3600.0

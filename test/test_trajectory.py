@@ -450,6 +450,67 @@ def test_bad_waypoint_requests_are_refused_with_a_reason(
     assert reason in result.reason
 
 
+def test_far_off_times_are_refused_beyond_the_duration_bound() -> None:
+    far = LIMITS.max_duration + 1.0
+    result = plan_waypoints(LIMITS, REST, [[0.2, 0.7, 0.1, 0.1]], [far])
+    assert not result.success
+    assert f"[0] = {far:g} s is beyond motion.max_duration" in result.reason
+    assert plan_waypoints(LIMITS, REST, [[0.2, 0.7, 0.1, 0.1]], [LIMITS.max_duration]).success
+
+
+@pytest.mark.parametrize(
+    ("scaling", "reason"),
+    [
+        (1e-4, "longer than motion.max_duration = 1000 s"),  # plans; too long for this bound
+        (1e-5, "ruckig failed with result -101: the trajectory would last longer than"),
+        (1e-300, "ruckig "),
+    ],
+)
+def test_too_slow_moves_are_refused_with_the_reason(scaling: float, reason: str) -> None:
+    limits = dataclasses.replace(LIMITS, max_duration=1000.0)
+    result = Planner(limits).move(REST, [0.3, 0.8, 0.1, 0.2], velocity_scaling=scaling)
+    assert not result.success and reason in result.reason
+
+
+def test_a_sequential_move_is_refused_when_its_joints_together_outlast_the_bound() -> None:
+    limits = dataclasses.replace(LIMITS, max_duration=1000.0)
+    target = [2.4, -0.5, 0.3, -3.5]  # each joint alone within 1000 s at this scaling
+    result = Planner(limits).move(REST, target, "sequential", velocity_scaling=1e-3)
+    assert not result.success and "longer than motion.max_duration = 1000 s" in result.reason
+    assert Planner(limits).move(REST, target, "simultaneous", velocity_scaling=1e-3).success
+
+
+def test_a_duration_bound_beyond_ruckigs_is_a_configuration_error() -> None:
+    with pytest.raises(
+        ConfigError, match=re.escape("motion.max_duration = 8000.0 s is above ruckig")
+    ):
+        dataclasses.replace(LIMITS, max_duration=8000.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    current=moving_states(rest=False),
+    waypoints=st.lists(positions(), min_size=1, max_size=4),
+    factors=st.lists(st.floats(0.0, 3.0), min_size=4, max_size=4),
+)
+def test_a_restarted_waypoint_plan_equals_one_planned_from_there(
+    current: JointSample, waypoints: list[np.ndarray], factors: list[float]
+) -> None:
+    times = np.cumsum(factors[: len(waypoints)]).tolist()
+    stale = plan_waypoints(LIMITS, REST, waypoints, times)
+    fresh = plan_waypoints(LIMITS, current, waypoints, times)
+    assume(stale.success and fresh.success)
+    restarted = Planner(LIMITS).restart(stale.plan, current, times)
+    assert restarted.success
+    samples = np.linspace(0.0, fresh.plan.duration, 400)
+    np.testing.assert_allclose(
+        restarted.plan.sample_many(samples).position,
+        fresh.plan.sample_many(samples).position,
+        atol=1e-9,
+    )
+    assert [w.index for w in restarted.late] == [w.index for w in fresh.late]
+
+
 # --- velocity follower ------------------------------------------------------------------------
 
 DT = 0.002

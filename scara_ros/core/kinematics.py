@@ -311,7 +311,8 @@ def solve_ik(
             np.full((count, 4), np.nan), np.zeros(count, bool), (option_error,) * count
         )
     with np.errstate(invalid="ignore", over="ignore"):  # as the float path: NaN and inf fail
-        yaw = np.where(np.isfinite(yaw), np.fmod(yaw, TWO_PI), yaw)  # exact: huge yaws too
+        beyond = np.isfinite(yaw) & (np.abs(yaw) > np.pi)  # exact on the circle: as below
+        yaw = np.where(beyond, np.arctan2(np.sin(yaw), np.cos(yaw)), yaw)
         return _solve_batch(model, target, yaw, seed, elbow, method)
 
 
@@ -331,8 +332,10 @@ def solve_ik_pose(
     option_error = _option_error(elbow, method)
     if option_error:
         return None, option_error
-    if math.isfinite(yaw):
-        yaw = math.fmod(yaw, TWO_PI)  # exact: a huge yaw keeps its angle
+    if math.isfinite(yaw) and abs(yaw) > math.pi:
+        # sin and cos reduce a huge yaw exactly; fmod by the float 2 pi would not (its error
+        # of 2.4e-16 rad grows with the number of turns: 0.04 rad at 1e15 rad)
+        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
     seed = None if seed is None else list(seed)
     target = _planar_target(FLOAT_PRIMITIVES, model, *position, yaw, seed)
     solution = _solve(FLOAT_PRIMITIVES, model, target, elbow, method)

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import bisect
 import math
+import re
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -63,6 +64,18 @@ _ZEROS = (0.0,) * _DOFS
 _RUCKIG_SUCCESS = (ruckig.Result.Working, ruckig.Result.Finished)
 _RUCKIG_PRECISION = 1e-8  # rad or m: ruckig's p_precision, how far a final position may miss
 _JERK_NUDGE = 1.0 - 1e-9  # jerk limit factor of the retry in _with_nudged_jerk
+_LATE_SLACK = 1e-9  # s: an arrival this close after its requested time is on time (rounding)
+RUCKIG_MAX_DURATION = 7.6e3  # s: ruckig's numerical limit of a trajectory's duration
+# ruckig's Result codes (result.hpp); the Python enum of ruckig 0.19 lacks some of them
+_RUCKIG_ERRORS = {
+    -1: "error",
+    -100: "invalid input",
+    -101: f"the trajectory would last longer than ruckig's limit of {RUCKIG_MAX_DURATION:g} s",
+    -102: "positional limits",
+    -104: "a zero limit",
+    -110: "error in the execution time calculation",
+    -111: "error in the synchronization calculation",
+}
 
 MOTION_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(
@@ -83,6 +96,12 @@ MOTION_PARAMS: tuple[ParamSpec, ...] = (
         "the arm comes to rest when velocity commands stop for longer than this (s), > 0",
         minimum=0.0,
     ),
+    ParamSpec(
+        "motion.max_duration",
+        "longest motion accepted (s): a goal or trajectory that needs longer is refused",
+        minimum=0.0,
+        maximum=RUCKIG_MAX_DURATION,
+    ),
 )
 
 _LIMIT_PARAMS = {
@@ -90,6 +109,7 @@ _LIMIT_PARAMS = {
     "max_jerk": "motion.max_jerk",
     "goal_tolerance": "motion.goal_tolerance",
     "velocity_command_timeout": "motion.velocity_command_timeout",
+    "max_duration": "motion.max_duration",
 }
 
 
@@ -98,8 +118,9 @@ class MotionLimits:
     """Joint limits for motion: the model's position and speed limits and ``motion.*``.
 
     ``max_acceleration`` (rad/s^2, rad/s^2, m/s^2, rad/s^2) and ``max_jerk`` (per s^3) are
-    read-only float arrays of shape (4,); ``goal_tolerance`` (rad or m) and
-    ``velocity_command_timeout`` (s) are > 0. Construction raises :class:`ConfigError`.
+    read-only float arrays of shape (4,); ``goal_tolerance`` (rad or m),
+    ``velocity_command_timeout`` (s) and ``max_duration`` (s, at most ruckig's 7.6e3 s) are
+    > 0. Construction raises :class:`ConfigError`.
     """
 
     model: ScaraModel
@@ -107,13 +128,19 @@ class MotionLimits:
     max_jerk: np.ndarray
     goal_tolerance: float
     velocity_command_timeout: float
+    max_duration: float
 
     def __post_init__(self) -> None:
         for field in ("max_acceleration", "max_jerk"):
             vector = _positive_vector(_LIMIT_PARAMS[field], getattr(self, field))
             object.__setattr__(self, field, vector)
-        for field in ("goal_tolerance", "velocity_command_timeout"):
+        for field in ("goal_tolerance", "velocity_command_timeout", "max_duration"):
             _check_positive(_LIMIT_PARAMS[field], getattr(self, field))
+        if self.max_duration > RUCKIG_MAX_DURATION:
+            raise ConfigError(
+                f"motion.max_duration = {self.max_duration} s is above ruckig's limit"
+                f" {RUCKIG_MAX_DURATION:g} s"
+            )
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], model: ScaraModel) -> MotionLimits:
@@ -422,8 +449,9 @@ def _checked_waypoints(model: ScaraModel, waypoints: Any) -> list[list[float]]:
     return array.tolist()
 
 
-def _checked_times(times: Any, count: int) -> list[float] | None:
-    """Requested times from start (s), finite, >= 0 and increasing; raise _RefusedError if not."""
+def _checked_times(times: Any, count: int, max_duration: float) -> list[float] | None:
+    """Requested times from start (s), finite, in [0, max_duration] and increasing; raise
+    _RefusedError if not."""
     if times is None:
         return None
     array = _float_array("times_from_start", times)
@@ -432,6 +460,11 @@ def _checked_times(times: Any, count: int) -> list[float] | None:
     values = array.tolist()
     if not all(math.isfinite(t) and t >= 0.0 for t in values):
         raise _RefusedError(f"times_from_start {values} s must be finite and >= 0")
+    if values[-1] > max_duration:
+        raise _RefusedError(
+            f"times_from_start [{count - 1}] = {values[-1]:g} s is beyond"
+            f" motion.max_duration = {max_duration:g} s"
+        )
     for index in range(1, count):
         if not values[index] > values[index - 1]:
             raise _RefusedError(
@@ -439,6 +472,19 @@ def _checked_times(times: Any, count: int) -> list[float] | None:
                 f" [{index - 1}] = {values[index - 1]} s"
             )
     return values
+
+
+def _late_waypoints(
+    segments: Sequence[Segment], times: Sequence[float] | None
+) -> tuple[LateWaypoint, ...]:
+    """The waypoints that ``segments`` reach after their requested ``times`` (s)."""
+    if times is None:
+        return ()
+    return tuple(
+        LateWaypoint(index, requested, segment.end_time)
+        for index, (segment, requested) in enumerate(zip(segments, times, strict=True))
+        if segment.end_time > requested + _LATE_SLACK
+    )
 
 
 def _first_line(error: Exception) -> str:
@@ -476,6 +522,25 @@ def _with_nudged_jerk(params: ruckig.InputParameter, call: Callable[[], Any]) ->
             return call()
         finally:
             params.max_jerk = jerk
+
+
+def _ruckig_call(params: ruckig.InputParameter, call: Callable[[], Any]) -> None:
+    """``call()``, a ruckig calculation on ``params`` (see _with_nudged_jerk); raise
+    _RefusedError with the reason if it fails, whatever the result code."""
+    try:
+        result = _with_nudged_jerk(params, call)
+    except ruckig.RuckigError as error:
+        raise _RefusedError(f"ruckig refused the input: {_first_line(error)}") from None
+    except ValueError as error:  # a code its Python enum lacks: "-101 is not a valid Result"
+        code = re.match(r"\s*(-?\d+)", str(error))
+        raise _RefusedError(_ruckig_failure(int(code[1]) if code else None)) from None
+    if result not in _RUCKIG_SUCCESS:
+        raise _RefusedError(_ruckig_failure(int(result.value)))
+
+
+def _ruckig_failure(code: int | None) -> str:
+    """Why ruckig failed, from its result ``code`` (None: unknown)."""
+    return f"ruckig failed with result {code}: {_RUCKIG_ERRORS.get(code, 'unknown error')}"
 
 
 def _set_current(params: ruckig.InputParameter, state: _State) -> None:
@@ -545,6 +610,7 @@ class Planner:
                 segments = self._sequential(start, goal)
             else:
                 segments = [self._reach(start, goal, 0.0)]
+            self._check_duration(segments[-1].end_time)
         except _RefusedError as refusal:
             return PlanResult(False, str(refusal), None)
         return PlanResult(True, "", Plan(tuple(segments)))
@@ -564,11 +630,56 @@ class Planner:
         try:
             start = self._start(current, velocity_scaling)
             goals = _checked_waypoints(self.limits.model, waypoints)
-            times = _checked_times(times_from_start, len(goals))
-            segments, late = self._through(start, goals, times)
+            times = _checked_times(times_from_start, len(goals), self.limits.max_duration)
+            segments = self._through(start, goals, times)
+            self._check_duration(segments[-1].end_time)
         except _RefusedError as refusal:
             return PlanResult(False, str(refusal), None)
-        return PlanResult(True, "", Plan(tuple(segments)), tuple(late))
+        return PlanResult(True, "", Plan(tuple(segments)), _late_waypoints(segments, times))
+
+    def restart(
+        self,
+        plan: Plan,
+        current: JointSample,
+        times_from_start: Sequence[float] | None = None,
+        velocity_scaling: float = 1.0,
+    ) -> PlanResult:
+        """The waypoint ``plan`` (of :meth:`waypoints`, same arguments) as if planned from
+        ``current`` instead: its first segment planned anew, and each later one shifted in
+        time where that is exact, planned anew where not, until the timing is as before.
+
+        A late segment lasts as long as its limits need wherever it starts, so a shift keeps
+        it exact; a plan whose points are all late or all on time costs one or two ruckig
+        calculations, however many waypoints it has.
+        """
+        times = times_from_start
+        try:
+            start = self._start(current, velocity_scaling)
+            first = plan.segments[0].final.tolist()
+            segments = [self._reach(start, first, 0.0, None if times is None else times[0])]
+            for index, stale in enumerate(plan.segments[1:], start=1):
+                clock = segments[-1].end_time
+                if abs(clock - stale.start_time) <= _LATE_SLACK:  # in step again
+                    segments += plan.segments[index:]
+                    break
+                requested = None if times is None else times[index]
+                previous = plan.segments[index - 1].final.tolist()
+                segments.append(self._retimed(stale, previous, clock, requested))
+            self._check_duration(segments[-1].end_time)
+        except _RefusedError as refusal:
+            return PlanResult(False, str(refusal), None)
+        return PlanResult(True, "", Plan(tuple(segments)), _late_waypoints(segments, times))
+
+    def _retimed(
+        self, stale: Segment, previous: list[float], clock: float, requested: float | None
+    ) -> Segment:
+        """Waypoint segment ``stale`` (from rest at ``previous``) started at plan time
+        ``clock`` (s) instead, to arrive at ``requested`` (s) if it can."""
+        lasts_as_needed = requested is None or stale.end_time > requested + _LATE_SLACK
+        if lasts_as_needed and (requested is None or requested - clock <= stale.duration):
+            return stale._replace(start_time=clock)
+        minimum = max(requested - clock, 0.0)
+        return self._reach(_at_rest(previous), stale.final.tolist(), clock, minimum)
 
     def _start(self, current: JointSample, velocity_scaling: float) -> _State:
         """The checked current state; sets the scaled speed limits for this plan."""
@@ -606,19 +717,16 @@ class Planner:
 
     def _through(
         self, start: _State, goals: list[list[float]], times: list[float] | None
-    ) -> tuple[list[Segment], list[LateWaypoint]]:
-        """Segments from ``start`` through each goal at rest, and the goals reached late."""
-        segments, late, clock = [], [], 0.0
+    ) -> list[Segment]:
+        """Segments from ``start`` through each goal at rest, each at its time if it can."""
+        segments, clock = [], 0.0
         for index, goal in enumerate(goals):
-            available = None if times is None else times[index] - clock
-            minimum = None if available is None else max(available, 0.0)
+            minimum = None if times is None else max(times[index] - clock, 0.0)
             segment = self._reach(start, goal, clock, minimum)
             clock = segment.end_time
-            if available is not None and segment.duration > available:
-                late.append(LateWaypoint(index, times[index], clock))
             segments.append(segment)
             start = _at_rest(goal)
-        return segments, late
+        return segments
 
     def _reach(
         self,
@@ -657,18 +765,23 @@ class Planner:
     def _calculate(
         self, params: ruckig.InputParameter, start: Sequence[float]
     ) -> ruckig.Trajectory:
-        """A new ruckig trajectory for ``params``, within the joint limits, or _RefusedError."""
+        """A new ruckig trajectory for ``params``, within the joint limits and
+        ``max_duration``, or _RefusedError."""
         trajectory = ruckig.Trajectory(_DOFS)
-        try:
-            result = _with_nudged_jerk(params, lambda: self._ruckig.calculate(params, trajectory))
-        except ruckig.RuckigError as error:
-            raise _RefusedError(f"ruckig refused the input: {_first_line(error)}") from None
-        if result not in _RUCKIG_SUCCESS:
-            raise _RefusedError(f"ruckig failed: {result.name}")
+        _ruckig_call(params, lambda: self._ruckig.calculate(params, trajectory))
         overrun = _limit_overrun(self.limits.model, trajectory, start)
         if overrun:
             raise _RefusedError(f"the arm is moving too fast to stop within its limits: {overrun}")
+        self._check_duration(trajectory.duration)
         return trajectory
+
+    def _check_duration(self, duration: float) -> None:
+        """Raise _RefusedError if a motion of ``duration`` (s) is longer than allowed."""
+        if duration > self.limits.max_duration:
+            raise _RefusedError(
+                f"the motion takes {duration:.6g} s, longer than motion.max_duration ="
+                f" {self.limits.max_duration:g} s"
+            )
 
 
 class _ThreadPlanner(threading.local):
