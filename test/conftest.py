@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -39,6 +40,11 @@ class NodeProcess:
         self.process = subprocess.Popen(
             self.command, stdout=self.output, stderr=subprocess.STDOUT, text=True, env=env
         )
+
+    def log(self) -> str:
+        """Everything the node has printed so far (it keeps running)."""
+        fd = self.output.fileno()
+        return os.pread(fd, os.fstat(fd).st_size, 0).decode(errors="replace")
 
     def stop(self, timeout: float = 10.0) -> tuple[int, str]:
         """Send SIGINT, wait, and return the exit status and everything the node printed."""

@@ -7,11 +7,10 @@ import time
 
 import numpy as np
 import pytest
+from arm import Arm
 from builtin_interfaces.msg import Duration
 from conftest import start_node
-from rclpy.action import ActionClient
 from sensor_msgs.msg import JointState
-from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from scara_interfaces.action import MoveJoints, MoveToPose
@@ -28,47 +27,6 @@ MOVING = 0.02  # rad/s or m/s: a joint faster than this is moving
 @pytest.fixture(scope="module", autouse=True)
 def simulator():
     yield from start_node("scara_joint_simulator", "--ros-args", "-p", "publish_rate:=200.0")
-
-
-class Arm:
-    """Action clients, publishers and the joint states seen by this process."""
-
-    def __init__(self, ros_client) -> None:
-        self.ros = ros_client
-        node = ros_client.node
-        self.states: list[JointState] = []
-        node.create_subscription(JointState, "/joint_states", self.states.append, 100)
-        self.move_joints = ActionClient(node, MoveJoints, "/scara/move_joints")
-        self.move_to_pose = ActionClient(node, MoveToPose, "/scara/move_to_pose")
-        self.trajectory = node.create_publisher(JointTrajectory, "/scara/joint_trajectory", 10)
-        self.velocity = node.create_publisher(JointState, "/scara/joint_velocity_cmd", 10)
-        assert self.move_joints.wait_for_server(timeout_sec=15)
-        assert self.move_to_pose.wait_for_server(timeout_sec=15)
-
-    def reset(self) -> None:
-        assert self.ros.call(Trigger, "/scara/reset", Trigger.Request()).success
-        self.wait(0.2)
-        self.states.clear()
-        self.wait(0.1)
-
-    def wait(self, seconds: float) -> None:
-        self.ros.spin_until(lambda: False, timeout=seconds)
-
-    def send(self, client: ActionClient, goal):
-        future = client.send_goal_async(goal)
-        assert spin_until_done(self.ros.executor, future, 10.0)
-        return future.result()
-
-    def result(self, handle, timeout: float = 30.0):
-        future = handle.get_result_async()
-        assert spin_until_done(self.ros.executor, future, timeout)
-        return future.result().result
-
-    def positions(self) -> np.ndarray:
-        return np.array([m.position for m in self.states])
-
-    def velocities(self) -> np.ndarray:
-        return np.array([m.velocity for m in self.states])
 
 
 @pytest.fixture(scope="module")

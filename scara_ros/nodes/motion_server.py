@@ -5,8 +5,9 @@ Actions ``scara/move_joints`` (MoveJoints) and ``scara/move_to_pose`` (MoveToPos
 ``scara/joint_velocity_cmd`` (JointState velocities, followed with ruckig's velocity
 interface). One motion runs at a time: a new goal or command preempts the running goal,
 which is aborted with a message, and motion continues smoothly from the current reference.
-Cancel brings the arm to rest within its limits. Goals that cannot be executed are
-rejected on arrival and the reason is logged.
+Cancel brings the arm to rest within its limits. Goals that cannot be executed (planned
+from the reference on arrival) are rejected and the reason is logged. Long plans are made
+outside the physics lock, so no trajectory stalls the arm's loop or the services.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -31,9 +32,12 @@ from scara_ros.core.trajectory import (
     MODES,
     MotionLimits,
     Plan,
-    Planner,
+    PlanResult,
     VelocityFollower,
     effective_velocity_scaling,
+    plan_move,
+    plan_waypoints,
+    planner_for,
 )
 from scara_ros.nodes.convert import joint_vector, solve_pose
 
@@ -56,7 +60,7 @@ class Execution:
 
     plan: Plan
     start_time: float
-    preempted_by: str = ""
+    ended_by: str = ""  # why the goal must abort: preempted, or the simulation stopped
     done: threading.Event = field(default_factory=threading.Event)
 
 
@@ -73,11 +77,11 @@ class MotionServer:
     ) -> None:
         self.node, self.simulation, self.lock = node, simulation, lock
         self.model, self.limits = model, limits
-        self.planner = Planner(limits)
         self.motion = MotionSource(
             VelocityFollower(limits, simulation.settings.dt), simulation.state[0]
         )
         self.active: tuple[ServerGoalHandle, Execution] | None = None
+        self.start_failures: dict[bytes, str] = {}  # goal id: why its plan failed at start
         group = ReentrantCallbackGroup()
         for action, name in ((MoveJoints, "move_joints"), (MoveToPose, "move_to_pose")):
             ActionServer(
@@ -90,13 +94,32 @@ class MotionServer:
                 cancel_callback=lambda _: CancelResponse.ACCEPT,
                 callback_group=group,
             )
-        node.create_subscription(JointTrajectory, "scara/joint_trajectory", self.on_trajectory, 10)
+        node.create_subscription(  # its own group: a long trajectory never delays a service
+            JointTrajectory,
+            "scara/joint_trajectory",
+            self.on_trajectory,
+            10,
+            callback_group=MutuallyExclusiveCallbackGroup(),
+        )
         node.create_subscription(JointState, "scara/joint_velocity_cmd", self.on_velocity, 10)
+
+    def stopped(self) -> str:
+        """'' while the simulation runs; else why motion is refused until a reset."""
+        failure = self.simulation.failure
+        return f"the simulation has stopped ({failure}); call scara/reset" if failure else ""
+
+    def set_limits(self, model: ScaraModel, limits: MotionLimits) -> None:
+        """Plan and follow with ``model`` and ``limits`` from now on (with the lock held)."""
+        self.model, self.limits = model, limits
+        self.motion.set_follower(VelocityFollower(limits, self.simulation.settings.dt))
 
     # --- goals -------------------------------------------------------------------------------
 
     def goal_of(self, request) -> Goal | str:
         """The joint target of a MoveJoints or MoveToPose request, or why it is refused."""
+        stopped = self.stopped()
+        if stopped:
+            return stopped
         mode = request.mode or MODES[0]
         if mode not in MODES:
             return f"unknown mode {request.mode!r}, expected one of {', '.join(MODES)}"
@@ -114,8 +137,14 @@ class MotionServer:
         return problem or Goal(np.array(q), mode, scaling)
 
     def check_goal(self, request) -> GoalResponse:
+        """Accept a goal that can be planned from the reference now (this thread's planner)."""
         goal = self.goal_of(request)
-        if isinstance(goal, str):
+        if not isinstance(goal, str):
+            with self.lock:
+                current = self.motion.current()
+            result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
+            goal = result.reason
+        if goal:
             self.node.get_logger().warn(f"goal rejected: {goal}")
             return GoalResponse.REJECT
         return GoalResponse.ACCEPT
@@ -124,11 +153,13 @@ class MotionServer:
         """Plan the accepted goal from the current reference and make it the active one."""
         goal = self.goal_of(handle.request)
         with self.lock:
-            result = self.planner.move(self.motion.current(), goal.target, goal.mode, goal.scaling)
+            current = self.motion.current()
+            result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
             if result.success:
                 self.run_plan(result.plan, handle, "a newer goal")
         if not result.success:
             self.node.get_logger().error(f"goal aborted: {result.reason}")
+            self.start_failures[bytes(handle.goal_id.uuid)] = result.reason
         handle.execute()
 
     def run_plan(self, plan: Plan, handle: ServerGoalHandle | None, by: str) -> None:
@@ -141,7 +172,7 @@ class MotionServer:
 
     def preempt(self, by: str) -> None:
         if self.active is not None:
-            self.active[1].preempted_by = by
+            self.active[1].ended_by = f"preempted by {by}"
             self.active = None
 
     def execute(self, handle: ServerGoalHandle):
@@ -150,21 +181,27 @@ class MotionServer:
             execution = self.active[1] if self.active and self.active[0] is handle else None
         if execution is None:
             handle.abort()
-            return _result(handle, False, "could not be planned; see the node's log", [], 0.0)
-        while True:
+            reason = self.start_failures.pop(bytes(handle.goal_id.uuid), "preempted at start")
+            return _result(handle, False, f"could not be planned: {reason}", [], 0.0)
+        while self.node.context.ok():
             time.sleep(FEEDBACK_PERIOD_SEC)
             with self.lock:
                 outcome = self.progress(handle, execution)
             if outcome is not None:
                 return outcome
+        handle.abort()  # the physics has stopped: the goal cannot end otherwise
+        return _result(handle, False, "the simulator is shutting down", [], 0.0)
 
     def progress(self, handle: ServerGoalHandle, execution: Execution):
         """Feedback now, or the result if the goal has ended (with the lock held)."""
         q = np.array(self.simulation.state[0])
         error = self.motion.max_error
-        if execution.preempted_by:
+        execution.ended_by = execution.ended_by or self.stopped()
+        if execution.ended_by:
+            if self.active is not None and self.active[1] is execution:
+                self.active = None
             handle.abort()
-            return _result(handle, False, f"preempted by {execution.preempted_by}", q, error)
+            return _result(handle, False, execution.ended_by, q, error)
         if handle.is_cancel_requested:
             return self.cancel(handle, q, error)
         elapsed = self.simulation.time - execution.start_time
@@ -204,35 +241,46 @@ class MotionServer:
     # --- topics ------------------------------------------------------------------------------
 
     def on_trajectory(self, msg: JointTrajectory) -> None:
-        """Execute a joint trajectory point after point, keeping its times where possible."""
+        """Execute a joint trajectory point after point, keeping its times where possible.
+
+        The plan is made outside the lock from the reference then; if the reference moved
+        meanwhile, only the plan's first segment is planned again, under the lock.
+        """
+        logger = self.node.get_logger()
+        stopped = self.stopped()
+        if stopped:
+            logger.warn(f"joint_trajectory refused: {stopped}", throttle_duration_sec=1.0)
+            return
         order = _joint_order(list(msg.joint_names))
         if isinstance(order, str):
-            self.node.get_logger().warn(f"joint_trajectory refused: {order}")
+            logger.warn(f"joint_trajectory refused: {order}")
             return
         waypoints = [np.asarray(p.positions, dtype=float) for p in msg.points]
         if not waypoints or any(w.shape != (4,) for w in waypoints):
-            self.node.get_logger().warn("joint_trajectory refused: every point needs 4 positions")
+            logger.warn("joint_trajectory refused: every point needs 4 positions")
             return
+        waypoints = np.array(waypoints)[:, order]
         times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
         with self.lock:
-            result = self.planner.waypoints(
-                self.motion.current(), np.array(waypoints)[:, order], times
-            )
-            if result.success:
-                self.run_plan(result.plan, None, "a joint_trajectory")
+            start = self.motion.current()
+        result = plan_waypoints(self.limits, start, waypoints, times)
+        if result.success:
+            with self.lock:
+                current = self.motion.current()
+                if current is not start:
+                    result = planner_for(self.limits).restart(result.plan, current, times)
+                if result.success:
+                    self.run_plan(result.plan, None, "a joint_trajectory")
         if not result.success:
-            self.node.get_logger().warn(f"joint_trajectory refused: {result.reason}")
-        for late in result.late:
-            self.node.get_logger().info(
-                f"joint_trajectory point {late.index} arrives {late.delay:.3f} s after its"
-                f" time_from_start {late.requested_time:.3f} s: the limits do not allow it"
-            )
+            logger.warn(f"joint_trajectory refused: {result.reason}")
+        elif result.late:
+            logger.info(_late_summary(result, len(waypoints)))
 
     def on_velocity(self, msg: JointState) -> None:
         """Follow commanded joint velocities until they stop for the configured timeout."""
         order = _joint_order(list(msg.name))
         velocity = np.asarray(msg.velocity, dtype=float)
-        problem = order if isinstance(order, str) else ""
+        problem = self.stopped() or (order if isinstance(order, str) else "")
         if not problem and velocity.shape != (4,):
             problem = f"{velocity.size} velocities for 4 joints"
         if not problem:
@@ -243,6 +291,16 @@ class MotionServer:
             self.node.get_logger().warn(
                 f"joint_velocity_cmd refused: {problem}", throttle_duration_sec=1.0
             )
+
+
+def _late_summary(result: PlanResult, count: int) -> str:
+    """One line for all the late points of a trajectory's plan."""
+    latest = max(result.late, key=lambda late: late.delay)
+    return (
+        f"joint_trajectory: {len(result.late)} of {count} points arrive after their"
+        f" time_from_start, which the limits do not allow; the latest, point {latest.index},"
+        f" {latest.delay:.3f} s after its {latest.requested_time:.3f} s"
+    )
 
 
 def _joint_order(names: list[str]) -> list[int] | str:

@@ -1,0 +1,56 @@
+"""The simulator's executor: rclpy's MultiThreadedExecutor without its busy loop."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from rclpy.executors import (
+    ConditionReachedException,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    ShutdownException,
+    TimeoutException,
+)
+from rclpy.task import Task
+
+
+class PoolExecutor(MultiThreadedExecutor):
+    """A MultiThreadedExecutor that queues each ready task for its thread pool once.
+
+    rclpy 7.1 (Jazzy) yields a task that waits in the pool's queue again and again, since it
+    is neither executing nor done, and does so without waiting on the wait set: the spinning
+    thread then loops holding the GIL and keeps every copy in its list of futures, until the
+    callback threads, the physics thread among them, hardly run (ros2/rclpy#1452, fixed in
+    rclpy 10.0.4). Here a task counts as executing from the moment it is queued.
+
+    Each turn also lets another thread take the GIL first (``time.sleep(0)``): under a flood
+    of requests the spinning thread rebuilds its wait set in Python over and over, and a
+    thread that needs the GIL at a deadline (the physics loop) otherwise waits behind it.
+    """
+
+    def _spin_once_impl(
+        self, timeout_sec: float | None = None, wait_condition: Callable[[], bool] = lambda: False
+    ) -> None:
+        time.sleep(0)  # hand the GIL to a thread waiting for it
+        try:
+            handler, _, _ = self.wait_for_ready_callbacks(timeout_sec, None, wait_condition)
+        except (
+            ExternalShutdownException,
+            ShutdownException,
+            TimeoutException,
+            ConditionReachedException,
+        ):
+            return
+        handler._executing = True  # queued: not to be yielded again until a thread runs it
+        self._executor.submit(_run_queued, handler)
+        self._futures.append(handler)
+        for future in [future for future in self._futures if future.done()]:
+            self._futures.remove(future)
+            future.result()  # raise any exceptions
+
+
+def _run_queued(task: Task) -> None:
+    """Run ``task`` on a pool thread (its lock keeps a second run out)."""
+    task._executing = False
+    task()

@@ -1,0 +1,60 @@
+"""A test process's view of one simulated arm: its action clients, publishers and states."""
+
+from __future__ import annotations
+
+import numpy as np
+from rclpy.action import ActionClient
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from scara_interfaces.action import MoveJoints, MoveToPose
+from scara_ros.client import spin_until_done
+
+
+class Arm:
+    """Action clients, publishers and the joint states seen by this process."""
+
+    def __init__(self, ros_client) -> None:
+        self.ros = ros_client
+        node = ros_client.node
+        self.states: list[JointState] = []
+        node.create_subscription(JointState, "/joint_states", self.states.append, 100)
+        self.move_joints = ActionClient(node, MoveJoints, "/scara/move_joints")
+        self.move_to_pose = ActionClient(node, MoveToPose, "/scara/move_to_pose")
+        self.trajectory = node.create_publisher(JointTrajectory, "/scara/joint_trajectory", 10)
+        self.velocity = node.create_publisher(JointState, "/scara/joint_velocity_cmd", 10)
+        assert self.move_joints.wait_for_server(timeout_sec=15)
+        assert self.move_to_pose.wait_for_server(timeout_sec=15)
+        assert ros_client.spin_until(
+            lambda: (
+                self.trajectory.get_subscription_count() > 0
+                and self.velocity.get_subscription_count() > 0
+            ),
+            15,
+        ), "the simulator did not subscribe to its motion topics"
+
+    def reset(self) -> None:
+        assert self.ros.call(Trigger, "/scara/reset", Trigger.Request()).success
+        self.wait(0.2)
+        self.states.clear()
+        self.wait(0.1)
+
+    def wait(self, seconds: float) -> None:
+        self.ros.spin_until(lambda: False, timeout=seconds)
+
+    def send(self, client: ActionClient, goal):
+        future = client.send_goal_async(goal)
+        assert spin_until_done(self.ros.executor, future, 10.0)
+        return future.result()
+
+    def result(self, handle, timeout: float = 30.0):
+        future = handle.get_result_async()
+        assert spin_until_done(self.ros.executor, future, timeout)
+        return future.result().result
+
+    def positions(self) -> np.ndarray:
+        return np.array([m.position for m in self.states])
+
+    def velocities(self) -> np.ndarray:
+        return np.array([m.velocity for m in self.states])
