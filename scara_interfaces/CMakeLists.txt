@@ -4,6 +4,7 @@ project(scara_interfaces)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(action_msgs REQUIRED)
+find_package(builtin_interfaces REQUIRED)
 find_package(geometry_msgs REQUIRED)
 find_package(sensor_msgs REQUIRED)
 
@@ -11,9 +12,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SolveIK.srv"
   "srv/SolveFK.srv"
   "srv/ComputeJacobian.srv"
+  "srv/Step.srv"
   "action/MoveJoints.action"
   "action/MoveToPose.action"
-  DEPENDENCIES action_msgs geometry_msgs sensor_msgs
+  DEPENDENCIES action_msgs builtin_interfaces geometry_msgs sensor_msgs
 )
 
 # The ROS 2 wheels from PyPI export *__rosidl_generator_py targets whose include

@@ -13,10 +13,12 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
+from scara_interfaces.srv import Step
 from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.params import config_path, load_params_file
 
-INITIAL = load_params_file(config_path("simulator.yaml"))["initial_positions"]
+SETTINGS = load_params_file(config_path("simulator.yaml"))
+INITIAL, DT = SETTINGS["initial_positions"], SETTINGS["dt"]
 RATE = 200.0
 
 
@@ -42,8 +44,12 @@ def states(ros_client):
     return received
 
 
+def sim_time_of(stamp) -> float:
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
 def sim_time(msg: JointState) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return sim_time_of(msg.header.stamp)
 
 
 def collect(ros_client, states, seconds: float) -> list[JointState]:
@@ -84,14 +90,34 @@ def test_reset_restarts_simulated_time(ros_client, states):
     np.testing.assert_allclose(after[-1].position, INITIAL, atol=1e-6)
 
 
-def test_status_says_running(ros_client):
+def test_step_advances_the_paused_arm_by_whole_steps(ros_client, states):
+    assert not ros_client.call(Step, "/scara/step", Step.Request(steps=10)).success  # running
+    assert ros_client.call(SetBool, "/scara/pause", SetBool.Request(data=True)).success
+    try:
+        start = sim_time(collect(ros_client, states, 0.2)[-1])
+        answer = ros_client.call(Step, "/scara/step", Step.Request(steps=250))
+        assert answer.success, answer.message
+        assert sim_time_of(answer.sim_time) == pytest.approx(start + 250 * DT, abs=1e-9)
+        assert sim_time(collect(ros_client, states, 0.2)[-1]) == sim_time_of(answer.sim_time)
+        too_many = ros_client.call(Step, "/scara/step", Step.Request(steps=10**6))
+        assert not too_many.success and "must be from 1 to 1000" in too_many.message
+    finally:
+        assert ros_client.call(SetBool, "/scara/pause", SetBool.Request(data=False)).success
+
+
+def test_status_reports_time_and_real_time_factor_each_second(ros_client):
     received = []
     qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     ros_client.node.create_subscription(
         DiagnosticStatus, "/scara/simulator_status", received.append, qos
     )
-    assert ros_client.spin_until(lambda: received, timeout=5)
+    assert ros_client.spin_until(lambda: len(received) >= 3, timeout=5)
     assert received[-1].level == DiagnosticStatus.OK
+    values = {item.key: item.value for item in received[-1].values}
+    assert float(values["real_time_factor"]) == pytest.approx(1.0, abs=0.1)
+    assert float(values["target_real_time_factor"]) == 1.0
+    assert float(values["simulated_time"]) > 0.0 and float(values["behind"]) < 0.5
+    assert values["integrator"] == "rkam" and values["paused"] == "false"
 
 
 @pytest.mark.parametrize(

@@ -214,6 +214,11 @@ class SingleArmLoop:
             tuple(float(x) for x in values) for values in (position, velocity, acceleration)
         )
 
+    @property
+    def commanded(self) -> tuple[tuple[float, ...], ...]:
+        """The reference last set: positions, rates and accelerations."""
+        return self._reference
+
     def step(self, dt: float) -> list[float]:
         """Advance ``dt`` s; return the torque applied (N m, N m, N, N m)."""
         self.run(1, dt)

@@ -87,32 +87,40 @@ CHAPTER_PARAMS: tuple[ParamSpec, ...] = (
     *_gravity_specs("chapter", "plane frame, x along link 1 at q1 = 0; z does no work"),
 )
 
-DYNAMICS_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec(
-        "dynamics.link_mass",
-        "masses lumped at the elbow and at the end of link 2, without quill and payload (kg)",
-        list,
-        0.01,
-        1e3,
-    ),
-    ParamSpec(
-        "dynamics.quill_mass", "joint-3 moving mass with the tool flange (kg)", float, 0.01, 1e3
-    ),
-    ParamSpec("dynamics.payload_mass", "payload at the tool (kg)", float, 0.0, 25.0),
-    ParamSpec(
-        "dynamics.wrist_inertia", "inertia about the joint-4 axis (kg m^2)", float, 1e-6, 100.0
-    ),
-    ParamSpec(
-        "dynamics.viscous_friction",
-        "viscous friction per joint (N m s/rad, N m s/rad, N s/m, N m s/rad)",
-        list,
-        0.0,
-        1e4,
-    ),
-    ParamSpec(
-        "dynamics.effort_limit", "effort limit per joint (N m, N m, N, N m)", list, 0.0, 1e5
-    ),
-    *_gravity_specs("dynamics", "base frame, z up"),
+# the arm's rigid-body constants: read-only on a running simulator, like its geometry
+DYNAMICS_PARAMS: tuple[ParamSpec, ...] = tuple(
+    replace(spec, read_only=True)
+    for spec in (
+        ParamSpec(
+            "dynamics.link_mass",
+            "masses lumped at the elbow and at the end of link 2, without quill and payload (kg)",
+            list,
+            0.01,
+            1e3,
+        ),
+        ParamSpec(
+            "dynamics.quill_mass",
+            "joint-3 moving mass with the tool flange (kg)",
+            float,
+            0.01,
+            1e3,
+        ),
+        ParamSpec("dynamics.payload_mass", "payload at the tool (kg)", float, 0.0, 25.0),
+        ParamSpec(
+            "dynamics.wrist_inertia", "inertia about the joint-4 axis (kg m^2)", float, 1e-6, 100.0
+        ),
+        ParamSpec(
+            "dynamics.viscous_friction",
+            "viscous friction per joint (N m s/rad, N m s/rad, N s/m, N m s/rad)",
+            list,
+            0.0,
+            1e4,
+        ),
+        ParamSpec(
+            "dynamics.effort_limit", "effort limit per joint (N m, N m, N, N m)", list, 0.0, 1e5
+        ),
+        *_gravity_specs("dynamics", "base frame, z up"),
+    )
 )
 
 _VECTOR_SIZES = {

@@ -45,6 +45,13 @@ class MotionSource:
             self.plan, self.following = None, True
         return self.follower.set_target_velocity(qdot)
 
+    def set_follower(self, follower: VelocityFollower) -> None:
+        """Follow joint velocities with ``follower`` (new limits) from now on; one that is
+        following carries on from the current reference, braking until the next command."""
+        self.follower = follower
+        if self.following:
+            follower.reset(self.last)
+
     def brake(self) -> None:
         """Come to rest as fast as the limits allow, from the current reference."""
         self.follow_velocity(ZERO)

@@ -2,9 +2,10 @@
 
 The arm is stepped at a fixed ``dt`` by a named integrator. After every batch of steps the
 energy balance is checked: the arm's energy may grow by no more than the work the actuators
-did (friction only removes energy), within a tolerance. A non-finite state or a violated
-balance stops the integration; the simulation then holds its last finite state and reports
-why, so no NaN ever leaves it.
+did (friction only removes energy), within a tolerance. A non-finite state, a violated
+balance or an error raised while stepping (by the reference, say) stops the integration; the
+simulation then holds its last finite state and reports why, so no NaN ever leaves it and
+no fault goes unreported.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from scara_ros.core.control import (
+    ZERO,
     ComputedTorqueGains,
     JointReference,
     SingleArmLoop,
@@ -27,7 +29,7 @@ from scara_ros.core.integrators import STEPPERS, get_stepper
 from scara_ros.core.params import ConfigError, ParamSpec, check_params
 
 SIMULATION_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("dt", "physics step (s)", minimum=1e-5, maximum=0.01),
+    ParamSpec("dt", "physics step (s)", minimum=1e-5, maximum=0.01, read_only=True),
     ParamSpec("integrator", "stepper of the arm dynamics", kind=str, choices=tuple(STEPPERS)),
     ParamSpec("initial_positions", "joint positions at start and reset (rad, rad, m, rad)", list),
     ParamSpec(
@@ -61,12 +63,14 @@ Reference = Callable[[float], tuple[Sequence[float], Sequence[float], Sequence[f
 
 
 class ArmLoop(Protocol):
-    """Joint state ``q``, ``qd`` and last torque ``torque`` (lists of 4), a reference, and
-    ``run``: closed-loop steps that return the work the actuators did (J)."""
+    """Joint state ``q``, ``qd`` and last torque ``torque`` (lists of 4), a reference (the
+    last ``command``, as ``commanded``), and ``run``: closed-loop steps that return the work
+    the actuators did (J)."""
 
     q: list[float]
     qd: list[float]
     torque: list[float]
+    commanded: tuple[Sequence[float], Sequence[float], Sequence[float]]
 
     def command(
         self, position: Sequence[float], velocity: Sequence[float], acceleration: Sequence[float]
@@ -79,13 +83,19 @@ class ArrayArmLoop:
     """:func:`closed_loop_step` for one arm with any stepper, through numpy."""
 
     def __init__(
-        self, model: ScaraDynamics, gains: ComputedTorqueGains, stepper_name: str, q: Sequence
+        self,
+        model: ScaraDynamics,
+        gains: ComputedTorqueGains,
+        stepper_name: str,
+        q: Sequence[float],
+        qd: Sequence[float] = ZERO,
     ) -> None:
         self.model, self.gains, self.stepper = model, gains, get_stepper(stepper_name)
-        self.q, self.qd, self.torque = [float(x) for x in q], [0.0] * 4, [0.0] * 4
-        self.command(self.q, self.qd, self.qd)
+        self.q, self.qd, self.torque = [float(x) for x in q], [float(x) for x in qd], [0.0] * 4
+        self.command(self.q, ZERO, ZERO)
 
     def command(self, position, velocity, acceleration) -> None:
+        self.commanded = (position, velocity, acceleration)
         self.reference = JointReference(
             np.array(position, dtype=float), np.array(velocity), np.array(acceleration)
         )
@@ -103,12 +113,16 @@ class ArrayArmLoop:
 
 
 def make_loop(
-    model: ScaraDynamics, gains: ComputedTorqueGains, integrator: str, q: Sequence[float]
+    model: ScaraDynamics,
+    gains: ComputedTorqueGains,
+    integrator: str,
+    q: Sequence[float],
+    qd: Sequence[float] = ZERO,
 ) -> ArmLoop:
     """The fastest loop for ``integrator``: pure floats for RKAM, numpy for the others."""
     if integrator == "rkam":
-        return SingleArmLoop(model, gains, q)
-    return ArrayArmLoop(model, gains, integrator, q)
+        return SingleArmLoop(model, gains, q, qd)
+    return ArrayArmLoop(model, gains, integrator, q, qd)
 
 
 def energy(model: ScaraDynamics, q: Sequence[float], qd: Sequence[float]) -> float:
@@ -134,6 +148,17 @@ class ArmSimulation:
         self.time = 0.0
         self.failure = ""
 
+    def reconfigure(self, gains: ComputedTorqueGains, settings: SimulationSettings) -> None:
+        """Use ``gains`` and ``settings`` (the same ``dt``) from the next step on; the state,
+        the reference and the time go on."""
+        if settings.dt != self.settings.dt:
+            raise ConfigError(f"dt = {settings.dt} s: the step cannot change while running")
+        loop = self.loop
+        self.gains, self.settings = gains, settings
+        self.loop = make_loop(self.model, gains, settings.integrator, loop.q, loop.qd)
+        self.loop.torque = loop.torque
+        self.loop.command(*loop.commanded)
+
     def command(
         self,
         position: Sequence[float],
@@ -156,22 +181,31 @@ class ArmSimulation:
         """
         if self.failure:
             return self.failure
-        loop, dt = self.loop, self.settings.dt
+        loop = self.loop
         start = loop.q, loop.qd, loop.torque
         energy0 = energy(self.model, loop.q, loop.qd)
-        if reference is None:
-            work = loop.run(steps, dt)  # each step's torque is held: its work is torque . dq
+        try:
+            work = self._run(steps, reference)
+        except Exception as error:  # any fault stops the arm, with its reason
+            self.failure = f"fault at t = {self.time:.3f} s: {type(error).__name__}: {error}"
         else:
-            work = 0.0
-            for step in range(steps):
-                loop.command(*reference(self.time + step * dt))
-                work += loop.run(1, dt)
-        self.failure = self._blow_up(energy0, work)
+            self.failure = self._blow_up(energy0, work)
         if self.failure:
             loop.q, loop.qd, loop.torque = start
         else:
             self.time += steps * self.settings.dt
         return self.failure
+
+    def _run(self, steps: int, reference: Reference | None) -> float:
+        """Step ``steps`` times; the work the actuators did (J)."""
+        loop, dt = self.loop, self.settings.dt
+        if reference is None:
+            return loop.run(steps, dt)  # each step's torque is held: its work is torque . dq
+        work = 0.0
+        for step in range(steps):
+            loop.command(*reference(self.time + step * dt))
+            work += loop.run(1, dt)
+        return work
 
     def _blow_up(self, energy0: float, work: float) -> str:
         q, qd = self.loop.q, self.loop.qd

@@ -1,7 +1,8 @@
 """IK service node: `scara/solve_ik` and `scara/solve_fk` for the AdeptThree.
 
 Entry point ``scara_ik_service``. Requests are checked and solved by the core; a refused
-request gets ``success = false`` and a message naming the problem and the limit.
+request gets ``success = false`` and a message naming the problem and the limit. The
+geometry is read-only; ``ik.reach_tolerance`` and ``velocity.*`` apply live.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from scara_interfaces.srv import SolveFK, SolveIK
 from scara_ros.core.kinematics import forward
 from scara_ros.core.model import JOINT_NAMES, MODEL_PARAMS, ScaraModel
 from scara_ros.nodes.convert import joint_vector, solve_pose
-from scara_ros.nodes.params import declare, run
+from scara_ros.nodes.params import apply_live, declare, run
 
 
 class IKServiceNode(Node):
@@ -21,10 +22,15 @@ class IKServiceNode(Node):
 
     def __init__(self) -> None:
         super().__init__("scara_ik_service")
-        self.model = ScaraModel.from_params(declare(self, MODEL_PARAMS))
+        values = declare(self, MODEL_PARAMS)
+        self.model = ScaraModel.from_params(values)
+        apply_live(self, MODEL_PARAMS, values, self.set_model)
         self.create_service(SolveIK, "scara/solve_ik", self.solve_ik)
         self.create_service(SolveFK, "scara/solve_fk", self.solve_fk)
         self.get_logger().info("serving scara/solve_ik and scara/solve_fk")
+
+    def set_model(self, values: dict) -> None:
+        self.model = ScaraModel.from_params(values)
 
     def solve_ik(self, request: SolveIK.Request, response: SolveIK.Response) -> SolveIK.Response:
         """Joint values that put the tool at the requested position and yaw."""

@@ -4,6 +4,7 @@ Entry point ``scara_jacobian``. Publishes ``scara/ee_pose`` and ``scara/ee_twist
 ``joint_states`` message, serves ``scara/compute_jacobian``, and turns Cartesian velocity
 commands on ``scara/cartesian_velocity_cmd`` into joint velocities on
 ``scara/joint_velocity_cmd`` (damped near singularities, scaled to the joint speed limits).
+The geometry is read-only; ``ik.*``, ``velocity.*`` and ``frames.base`` apply live.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from scara_ros.core.kinematics import (
 from scara_ros.core.model import JOINT_NAMES, MODEL_PARAMS, ScaraModel
 from scara_ros.core.params import ParamSpec
 from scara_ros.nodes.convert import joint_state_arrays, joint_vector
-from scara_ros.nodes.params import declare, run
+from scara_ros.nodes.params import apply_live, declare, run
 
 FRAME_PARAMS = (
     ParamSpec("frames.base", "frame of the published pose and twist (REP 103 base)", kind=str),
@@ -41,8 +42,9 @@ class JacobianNode(Node):
 
     def __init__(self) -> None:
         super().__init__("scara_jacobian")
-        self.model = ScaraModel.from_params(declare(self, MODEL_PARAMS))
-        self.base_frame = declare(self, FRAME_PARAMS)["frames.base"]
+        values = declare(self, MODEL_PARAMS + FRAME_PARAMS)
+        self.configure(values)
+        apply_live(self, MODEL_PARAMS + FRAME_PARAMS, values, self.configure)
         self.q: np.ndarray | None = None
         self.pose_pub = self.create_publisher(PoseStamped, "scara/ee_pose", 10)
         self.twist_pub = self.create_publisher(TwistStamped, "scara/ee_twist", 10)
@@ -58,6 +60,11 @@ class JacobianNode(Node):
             "following joint_states into scara/ee_pose and scara/ee_twist;"
             " serving scara/compute_jacobian"
         )
+
+    def configure(self, values: dict) -> None:
+        """Take the model and the frame from parameter values (ConfigError if bad)."""
+        self.model = ScaraModel.from_params(values)
+        self.base_frame = values["frames.base"]
 
     def on_joint_state(self, msg: JointState) -> None:
         """Publish the tool pose and twist (base frame, at the tool point) of ``msg``."""

@@ -3,9 +3,14 @@
 Entry point ``scara_joint_simulator``. A physics thread steps the arm at ``dt`` with the
 integrator named by ``integrator`` and publishes ``joint_states`` at ``publish_rate``, paced
 by ``real_time_factor`` (0: as fast as possible); with ``publish_clock`` it also publishes
-the simulated time on ``/clock`` and stamps with it. Services ``scara/reset`` and
-``scara/pause``; ``scara/simulator_status`` reports a numerical blow-up, after which the
-last finite state is held. The reference comes from the motion interfaces
+the simulated time on ``/clock`` (which exists only then) and stamps with it. Geometry,
+dynamics and ``dt`` are read-only; every other parameter applies live, at a step boundary.
+Services ``scara/reset``, ``scara/pause`` and ``scara/step`` (steps while paused);
+``scara/simulator_status`` reports, about once a second, the simulated time, the achieved
+real-time factor and how far behind the loop runs (under overload it sleeps all the same and
+lets simulated time slip), and at once a numerical blow-up or a fault in the loop, after
+which the last finite state is held. The reference comes from the
+motion interfaces
 (:mod:`scara_ros.nodes.motion_server`); with none the arm holds its position.
 """
 
@@ -13,24 +18,28 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass, replace
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.executors import MultiThreadedExecutor
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
+from scara_interfaces.srv import Step
 from scara_ros.core.control import CONTROL_PARAMS, ComputedTorqueGains
 from scara_ros.core.dynamics import DYNAMICS_PARAMS, ScaraDynamics
 from scara_ros.core.model import JOINT_NAMES, MODEL_PARAMS, ScaraModel, joint_errors
+from scara_ros.core.pacing import RealTimeMeter, sleep_until
 from scara_ros.core.params import ConfigError, ParamSpec
 from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
 from scara_ros.core.trajectory import MOTION_PARAMS, MotionLimits
+from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.motion_server import MotionServer
-from scara_ros.nodes.params import declare, run
+from scara_ros.nodes.params import apply_live, declare, run
 
 PUBLISH_PARAMS = (
     ParamSpec(
@@ -46,8 +55,22 @@ PUBLISH_PARAMS = (
         maximum=1000.0,
     ),
 )
-MAX_LAG_SEC = 1.0  # wall seconds the physics loop may catch up after a stall
+# the resolved-rate tunables of the model are not used here: read-only, not ignored
+_MODEL_PARAMS = tuple(
+    replace(spec, read_only=True) if spec.name.startswith("velocity.") else spec
+    for spec in MODEL_PARAMS
+)
+SIMULATOR_PARAMS = (
+    _MODEL_PARAMS
+    + DYNAMICS_PARAMS
+    + CONTROL_PARAMS
+    + SIMULATION_PARAMS
+    + PUBLISH_PARAMS
+    + MOTION_PARAMS
+)
+PARAMS_FILES = ("arm.yaml", "dynamics.yaml", "simulator.yaml", "motion.yaml")
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+SLIP_FRACTION = 0.9  # an achieved real-time factor below this share of the target: behind
 
 
 class JointSimulatorNode(Node):
@@ -55,34 +78,31 @@ class JointSimulatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__("scara_joint_simulator")
-        values = declare(self, MODEL_PARAMS + DYNAMICS_PARAMS + CONTROL_PARAMS)
-        values |= declare(self, SIMULATION_PARAMS + PUBLISH_PARAMS + MOTION_PARAMS)
-        geometry = ScaraModel.from_params(values)
-        settings = SimulationSettings.from_params(values)
-        problem = joint_errors(geometry, [settings.initial_positions])[0]
-        if problem:
-            raise ConfigError(f"initial_positions: {problem}")
+        values = declare(self, SIMULATOR_PARAMS)
+        live = _LiveSettings.from_params(values)
         self.simulation = ArmSimulation(
-            ScaraDynamics.from_params(values, (geometry.l1, geometry.l2)),
-            ComputedTorqueGains.from_params(values),
-            settings,
+            ScaraDynamics.from_params(values, (live.geometry.l1, live.geometry.l2)),
+            live.gains,
+            live.settings,
         )
-        self.steps_per_tick, self.wall_period = _pacing(values, settings.dt)
+        self.steps_per_tick, self.wall_period = live.pacing
         self.publish_clock = values["publish_clock"]
+        self.clock_pub = None  # made and destroyed by the physics thread, after publish_clock
+        self.target_factor = values["real_time_factor"]
         self.lock = threading.Lock()
         self.paused = False
         self.reported = ""
-        self.motion = MotionServer(
-            self, self.simulation, self.lock, geometry, MotionLimits.from_params(values, geometry)
-        )
+        self.meter = RealTimeMeter(self.simulation.time)
+        self.motion = MotionServer(self, self.simulation, self.lock, live.geometry, live.limits)
+        apply_live(self, SIMULATOR_PARAMS, values, self.reconfigure)
         self.state_pub = self.create_publisher(JointState, "joint_states", 10)
-        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
         self.status_pub = self.create_publisher(
             DiagnosticStatus, "scara/simulator_status", LATCHED
         )
         self.create_service(Trigger, "scara/reset", self.reset)
         self.create_service(SetBool, "scara/pause", self.pause)
-        self.publish_status("")
+        self.create_service(Step, "scara/step", self.step)
+        self.publish_status("", self.simulation.time)
         self.stop = threading.Event()
         self.context.on_shutdown(self.stop.set)
         self.physics = threading.Thread(target=self.run_physics, name="physics", daemon=True)
@@ -93,41 +113,80 @@ class JointSimulatorNode(Node):
         deadline = time.monotonic()
         while not self.stop.is_set():
             with self.lock:
-                reference = self.motion.motion if self.motion.motion.active else None
                 if not self.paused:
-                    self.simulation.advance(self.steps_per_tick, reference)
-                if reference is not None:
-                    reference.observe(self.simulation.state[0])
+                    self.advance(self.steps_per_tick)
                 failure = self.simulation.failure
                 sim_time = self.simulation.time
                 q, qd, effort = self.simulation.state
             try:
                 self.publish_state(sim_time, q, qd, effort)
-                if failure != self.reported:
-                    self.publish_status(failure)
+                if self.meter.update(sim_time, deadline) or failure != self.reported:
+                    self.publish_status(failure, sim_time)
             except Exception:
                 if self.context.ok():
                     raise
                 return  # the context shut down while publishing: the node is stopping
-            deadline = _sleep_until(deadline + self.wall_period, self.paused)
+            deadline = sleep_until(deadline + self.wall_period, self.paused)
+
+    def advance(self, steps: int) -> None:
+        """Step the arm ``steps`` times along the motion reference (with the lock held)."""
+        motion = self.motion.motion
+        reference = motion if motion.active else None
+        self.simulation.advance(steps, reference)
+        if reference is not None:
+            reference.observe(self.simulation.state[0])
+
+    def reconfigure(self, values: dict) -> None:
+        """Apply live parameter values at the next step boundary, or raise ConfigError."""
+        live = _LiveSettings.from_params(values)
+        with self.lock:
+            self.simulation.reconfigure(live.gains, live.settings)
+            self.motion.set_limits(live.geometry, live.limits)
+            self.steps_per_tick, self.wall_period = live.pacing
+            self.publish_clock = values["publish_clock"]
+            self.target_factor = values["real_time_factor"]
 
     def publish_state(self, sim_time: float, q, qd, effort) -> None:
         msg = JointState(name=list(JOINT_NAMES), position=q, velocity=qd, effort=effort)
-        if self.publish_clock:
+        if self.publish_clock != (self.clock_pub is not None):
+            self.clock_pub = _toggled(self, self.clock_pub)
+        if self.clock_pub is not None:
             msg.header.stamp = _stamp(sim_time)
             self.clock_pub.publish(Clock(clock=msg.header.stamp))
         else:
             msg.header.stamp = self.get_clock().now().to_msg()
         self.state_pub.publish(msg)
 
-    def publish_status(self, failure: str) -> None:
-        """Report a blow-up (or that the simulation runs) on the latched status topic."""
-        self.reported = failure
-        if failure:
+    def publish_status(self, failure: str, sim_time: float) -> None:
+        """Report on the latched status topic: a failure, or how the simulation runs."""
+        if failure and failure != self.reported:
             self.get_logger().error(f"{failure}; holding the last finite state")
-        level = DiagnosticStatus.ERROR if failure else DiagnosticStatus.OK
+        self.reported = failure
+        meter, target = self.meter, self.target_factor
+        values = {
+            "simulated_time": f"{sim_time:.3f}",
+            "real_time_factor": f"{meter.factor:.3f}",
+            "target_real_time_factor": f"{target:g}",
+            "behind": f"{meter.behind:.3f}",
+            "integrator": self.simulation.settings.integrator,
+            "paused": str(self.paused).lower(),
+        }
+        if failure:
+            level, message = DiagnosticStatus.ERROR, failure
+        elif self.paused:
+            level, message = DiagnosticStatus.OK, "paused"
+        elif 0.0 < meter.factor < SLIP_FRACTION * target:
+            level = DiagnosticStatus.WARN
+            message = f"behind: real-time factor {meter.factor:.2f} of {target:g}, time slips"
+        else:
+            level, message = DiagnosticStatus.OK, "running"
         self.status_pub.publish(
-            DiagnosticStatus(level=level, name=self.get_name(), message=failure or "running")
+            DiagnosticStatus(
+                level=level,
+                name=self.get_name(),
+                message=message,
+                values=[KeyValue(key=key, value=value) for key, value in values.items()],
+            )
         )
 
     def reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -136,6 +195,7 @@ class JointSimulatorNode(Node):
             self.simulation.reset()
             self.motion.preempt("a reset")
             self.motion.motion.hold(self.simulation.state[0])
+            self.meter.restart(self.simulation.time)
         response.success = True
         response.message = "reset to the initial state"
         return response
@@ -148,10 +208,64 @@ class JointSimulatorNode(Node):
         response.message = "paused" if request.data else "running"
         return response
 
+    def step(self, request: Step.Request, response: Step.Response) -> Step.Response:
+        """Advance the paused arm by ``request.steps`` physics steps; say the new time."""
+        with self.lock:
+            problem = self.step_refusal(request.steps)
+            if not problem:
+                self.advance(request.steps)
+                problem = self.simulation.failure
+            response.sim_time = _stamp(self.simulation.time)
+        response.success, response.message = not problem, problem
+        return response
+
+    def step_refusal(self, steps: int) -> str:
+        """'' if ``steps`` physics steps may be taken now; else why not."""
+        if not self.paused:
+            return "the simulation is running: pause it first (scara/pause)"
+        most = round(1.0 / self.simulation.settings.dt)  # one simulated second per call
+        if not 1 <= steps <= most:
+            return f"steps = {steps} must be from 1 to {most} (one simulated second)"
+        return ""
+
     def destroy_node(self) -> None:
         self.stop.set()
         self.physics.join(timeout=5.0)
         super().destroy_node()
+
+
+@dataclass(frozen=True)
+class _LiveSettings:
+    """What the simulator builds from its parameters, each checked (ConfigError if bad)."""
+
+    geometry: ScaraModel
+    limits: MotionLimits
+    gains: ComputedTorqueGains
+    settings: SimulationSettings
+    pacing: tuple[int, float]
+
+    @classmethod
+    def from_params(cls, values: dict) -> _LiveSettings:
+        geometry = ScaraModel.from_params(values)
+        settings = SimulationSettings.from_params(values)
+        problem = joint_errors(geometry, [settings.initial_positions])[0]
+        if problem:
+            raise ConfigError(f"initial_positions: {problem}")
+        return cls(
+            geometry,
+            MotionLimits.from_params(values, geometry),
+            ComputedTorqueGains.from_params(values),
+            settings,
+            _pacing(values, settings.dt),
+        )
+
+
+def _toggled(node: Node, clock_pub: Publisher | None) -> Publisher | None:
+    """A /clock publisher if there was none, else none: /clock exists only while in use."""
+    if clock_pub is None:
+        return node.create_publisher(Clock, "/clock", 10)
+    node.destroy_publisher(clock_pub)
+    return None
 
 
 def _pacing(values: dict, dt: float) -> tuple[int, float]:
@@ -166,31 +280,18 @@ def _pacing(values: dict, dt: float) -> tuple[int, float]:
     return steps, (steps * dt / factor if factor > 0 else 0.0)
 
 
-def _sleep_until(deadline: float, idle: bool) -> float:
-    """Sleep to ``deadline`` and return it. Behind schedule (the machine was busy), catch up
-    without sleeping, but by at most MAX_LAG_SEC: beyond that, simulated time slips."""
-    now = time.monotonic()
-    if deadline <= now:
-        if idle:  # paused and unpaced: do not spin a core
-            time.sleep(0.01)
-        return max(deadline, now - MAX_LAG_SEC)
-    time.sleep(deadline - now)
-    return deadline
-
-
 def _stamp(seconds: float) -> Time:
     nanoseconds = round(seconds * 1e9)
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 
-def _executor() -> MultiThreadedExecutor:
-    """Threads for two goals overlapping in a preemption, services and subscriptions."""
-    return MultiThreadedExecutor(num_threads=4)
+def executor() -> PoolExecutor:
+    """Threads for goals overlapping in preemptions and cancels, services and subscriptions."""
+    return PoolExecutor(num_threads=8)
 
 
 def main(args: list[str] | None = None) -> None:
-    files = ("arm.yaml", "dynamics.yaml", "simulator.yaml", "motion.yaml")
-    run(JointSimulatorNode, args, params_files=files, executor=_executor)
+    run(JointSimulatorNode, args, params_files=PARAMS_FILES, executor=executor)
 
 
 if __name__ == "__main__":

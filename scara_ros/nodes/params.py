@@ -1,4 +1,10 @@
-"""ROS side of the parameter schema: descriptors from ParamSpec rows, and node start-up."""
+"""ROS side of the parameter schema: descriptors from ParamSpec rows, live changes, start-up.
+
+A parameter is read-only (its descriptor says so, and rclpy refuses a set) or live: a set is
+checked with the same ParamSpec as at start and then applied by the node, or refused with
+the reason and nothing changes. So every value the node reports is one it runs with and
+one that ``--params-file`` accepts.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,7 @@ import sys
 from collections.abc import Callable, Iterable, Sequence
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import (
     InvalidParameterValueException,
     ParameterUninitializedException,
@@ -57,6 +63,38 @@ def declare(node: Node, specs: Iterable[ParamSpec]) -> dict[str, ParamValue]:
             continue
         values[spec.name] = list(value) if spec.kind is list else value
     return values
+
+
+Apply = Callable[[dict[str, ParamValue]], None]
+
+
+def apply_live(
+    node: Node, specs: Iterable[ParamSpec], values: dict[str, ParamValue], apply: Apply
+) -> None:
+    """Apply sets of the live ``specs`` on ``node`` through ``apply``, or refuse them.
+
+    ``values`` are the node's current values (from :func:`declare`), kept up to date.
+    ``apply(new_values)`` gets every value as it would be after the set; it raises
+    ConfigError (the set is refused with its message) or applies them.
+    """
+    live = {spec.name: spec for spec in specs if not spec.read_only}
+
+    def on_set(parameters: list[Parameter]) -> SetParametersResult:
+        changed = {}
+        try:
+            for parameter in parameters:
+                spec = live.get(parameter.name)
+                if spec is not None:
+                    value = parameter.value
+                    changed[spec.name] = spec.check(list(value) if spec.kind is list else value)
+            if changed:
+                apply(values | changed)
+        except ConfigError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        values.update(changed)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
 
 
 def with_default_params(argv: Sequence[str], files: Iterable[str]) -> list[str]:

@@ -1,0 +1,123 @@
+"""Many single-arm simulator processes on one machine, each at 100 Hz, and one idle arm's cost.
+
+For 1, 8, 16 and 32 ``scara_joint_simulator`` processes (namespaces /arm0, /arm1, ...), all
+holding still: the /joint_states rate each arm keeps at a subscriber in this process, the
+real-time factor each reports on its status, and the CPU seconds each spends per simulated
+second (from /proc). Target (issue 10): at 32 arms every arm keeps 90 % of its rate or
+reports a real-time factor below 1 that accounts for the gap; none collapses. The cost of
+one idle arm is the 1-process figure (target: at most a third of 0.08 CPU s per s).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import JointState
+
+from scara_ros.client import spin_for
+from scara_ros.dds import isolate_dds
+
+SIMULATOR = str(Path(sys.executable).parent / "scara_joint_simulator")
+COUNTS = (1, 8, 16, 32)
+RATE_HZ, WINDOW_SEC = 100.0, 10.0
+TICKS_PER_SEC = os.sysconf("SC_CLK_TCK")
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def cpu_seconds(pid: int) -> float:
+    """User and system CPU time (s) of process ``pid`` so far."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS_PER_SEC
+
+
+class Arm:
+    """One namespaced simulator: its process, message count and last status."""
+
+    def __init__(self, node, index: int) -> None:
+        namespace = f"/arm{index}"
+        self.process = subprocess.Popen(
+            [SIMULATOR, "--ros-args", "-r", f"__ns:={namespace}"],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        self.count, self.status = 0, None
+        node.create_subscription(JointState, f"{namespace}/joint_states", self.receive, 100)
+        node.create_subscription(
+            DiagnosticStatus, f"{namespace}/scara/simulator_status", self.report, LATCHED
+        )
+
+    def receive(self, _msg: JointState) -> None:
+        self.count += 1
+
+    def report(self, status: DiagnosticStatus) -> None:
+        self.status = status
+
+    def real_time_factor(self) -> float:
+        values = {item.key: item.value for item in self.status.values} if self.status else {}
+        return float(values.get("real_time_factor", "nan"))
+
+    def stop(self) -> None:
+        self.process.send_signal(signal.SIGINT)
+        try:
+            self.process.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+
+
+def measure(executor, node, count: int) -> None:
+    arms = [Arm(node, index) for index in range(count)]
+    try:
+        deadline = time.monotonic() + 60.0
+        while not all(arm.count for arm in arms) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        spin_for(executor, 3.0)  # discovery and start-up settle
+        for arm in arms:
+            arm.count = 0
+        cpu0 = [cpu_seconds(arm.process.pid) for arm in arms]
+        start = time.monotonic()
+        spin_for(executor, WINDOW_SEC)
+        elapsed = time.monotonic() - start
+        rates = [arm.count / elapsed for arm in arms]
+        cpu = [(cpu_seconds(a.process.pid) - c) / elapsed for a, c in zip(arms, cpu0, strict=True)]
+        factors = [arm.real_time_factor() for arm in arms]
+        explained = all(
+            rate >= 0.9 * RATE_HZ or factor * RATE_HZ <= rate * 1.1
+            for rate, factor in zip(rates, factors, strict=True)
+        )
+        print(
+            f"{count:3d} processes: rate min {min(rates):6.1f} Hz, mean"
+            f" {sum(rates) / count:6.1f} Hz; reported real-time factor min {min(factors):.2f};"
+            f" CPU per arm {sum(cpu) / count:.3f} s/s; every gap explained: {explained}",
+            flush=True,
+        )
+    finally:
+        for arm in arms:
+            arm.stop()
+
+
+def main() -> None:
+    isolate_dds()
+    rclpy.init()
+    node = rclpy.create_node("bench_many_simulators")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        for count in COUNTS:
+            measure(executor, node, count)
+            time.sleep(2.0)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
