@@ -130,3 +130,21 @@ def test_a_reference_sampled_every_step_is_tracked():
 
     assert sim.advance(1000, reference) == ""
     np.testing.assert_allclose(sim.state[0], reference(1.0)[0], atol=2e-3)
+
+
+@pytest.mark.parametrize("integrator", ["rkam", "rk4"])
+def test_a_held_arm_at_its_fixed_point_skips_steps_with_the_same_result(integrator):
+    held, direct = simulation(integrator=integrator), simulation(integrator=integrator)
+    target = [0.3, 0.9, 0.1, -0.4]
+    held.command(target)
+    direct.command(target)
+    batches = 300  # 3 s: settled to the last bit
+    for _ in range(batches):
+        held.advance(10)
+    assert held.at_fixed_point == 10
+    direct.loop.run(10 * batches, direct.settings.dt)
+    assert held.state == direct.state
+    assert held.time == pytest.approx(batches * 10 * held.settings.dt)
+    held.command([0.3, 0.9, 0.2, -0.4])  # a new reference: stepping again
+    held.advance(10)
+    assert held.at_fixed_point == 0 and held.state[0][2] != 0.1

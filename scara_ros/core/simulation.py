@@ -147,6 +147,7 @@ class ArmSimulation:
         )
         self.time = 0.0
         self.failure = ""
+        self.at_fixed_point = 0  # steps of a batch that leaves the held arm as it is
 
     def reconfigure(self, gains: ComputedTorqueGains, settings: SimulationSettings) -> None:
         """Use ``gains`` and ``settings`` (the same ``dt``) from the next step on; the state,
@@ -158,6 +159,7 @@ class ArmSimulation:
         self.loop = make_loop(self.model, gains, settings.integrator, loop.q, loop.qd)
         self.loop.torque = loop.torque
         self.loop.command(*loop.commanded)
+        self.at_fixed_point = 0
 
     def command(
         self,
@@ -167,6 +169,7 @@ class ArmSimulation:
     ) -> None:
         """Track this reference (rad, rad, m, rad; per s; per s^2) from now on."""
         self.loop.command(position, velocity, acceleration)
+        self.at_fixed_point = 0
 
     @property
     def state(self) -> tuple[list[float], list[float], list[float]]:
@@ -178,9 +181,15 @@ class ArmSimulation:
 
         ``reference(t)``, if given, is the (position, velocity, acceleration) to track at
         simulated time t, sampled at the start of every step; otherwise the last command holds.
+        A held arm whose last batch of as many steps left its state unchanged to the bit is
+        at a fixed point of that batch: the same batch would give the same state again, so
+        only time advances (an idle simulator then costs almost nothing).
         """
         if self.failure:
             return self.failure
+        if reference is None and self.at_fixed_point == steps:
+            self.time += steps * self.settings.dt
+            return ""
         loop = self.loop
         start = loop.q, loop.qd, loop.torque
         energy0 = energy(self.model, loop.q, loop.qd)
@@ -194,6 +203,8 @@ class ArmSimulation:
             loop.q, loop.qd, loop.torque = start
         else:
             self.time += steps * self.settings.dt
+        unchanged = reference is None and (loop.q, loop.qd) == start[:2]
+        self.at_fixed_point = steps if unchanged else 0
         return self.failure
 
     def _run(self, steps: int, reference: Reference | None) -> float:
