@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from rclpy.action import ActionClient
 from sensor_msgs.msg import JointState
@@ -10,6 +12,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_ros.client import spin_until_done
+from scara_ros.core.model import JOINT_NAMES
 
 
 class Arm:
@@ -39,6 +42,14 @@ class Arm:
         self.wait(0.2)
         self.states.clear()
         self.wait(0.1)
+
+    def command_velocity(self, velocity: list[float], seconds: float) -> None:
+        """Publish joint ``velocity`` every 50 ms for ``seconds``."""
+        command = JointState(name=list(JOINT_NAMES), velocity=velocity)
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.velocity.publish(command)
+            self.wait(0.05)
 
     def wait(self, seconds: float) -> None:
         self.ros.spin_until(lambda: False, timeout=seconds)

@@ -14,7 +14,6 @@ from arm import Arm
 from builtin_interfaces.msg import Duration
 from conftest import start_node
 from exact import angle_gap, tracking_bound
-from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from watch import StateWatcher
@@ -140,11 +139,7 @@ def assert_within_limits(positions: np.ndarray, margin) -> None:
 
 def test_velocity_commands_stop_the_arm_at_its_limits(arm):
     arm.reset()
-    command = JointState(name=list(JOINT_NAMES), velocity=[2.6, 3.5, 0.0, 0.0])
-    deadline = time.monotonic() + 1.5
-    while time.monotonic() < deadline:
-        arm.velocity.publish(command)
-        arm.wait(0.05)
+    arm.command_velocity([2.6, 3.5, 0.0, 0.0], 1.5)
     arm.wait(0.5)
     positions = arm.positions()
     assert positions[-1][1] > MODEL.upper[1] - 1e-3  # it got to the joint-2 limit

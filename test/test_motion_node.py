@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
 from arm import Arm
 from builtin_interfaces.msg import Duration
 from conftest import start_node
-from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from scara_interfaces.action import MoveJoints, MoveToPose
@@ -156,11 +154,7 @@ def test_joint_trajectory_topic_passes_its_points(arm):
 
 def test_joint_velocity_commands_are_followed_then_the_arm_stops(arm):
     arm.reset()
-    command = JointState(name=list(JOINT_NAMES), velocity=[0.5, 0.0, 0.0, 0.0])
-    deadline = time.monotonic() + 0.6
-    while time.monotonic() < deadline:
-        arm.velocity.publish(command)
-        arm.wait(0.05)
+    arm.command_velocity([0.5, 0.0, 0.0, 0.0], 0.6)
     assert arm.velocities()[:, 0].max() == pytest.approx(0.5, abs=0.05)
     arm.wait(1.0)
     assert np.abs(arm.velocities()[-1]).max() < 1e-3
