@@ -28,7 +28,7 @@ from sensor_msgs.msg import JointState
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
-from scara_ros.client import POLL_SEC, spin_until_done
+from scara_ros.client import POLL_SEC, call_service, spin_until_done
 from scara_ros.core.kinematics import forward
 from scara_ros.core.model import JOINT_NAMES, ScaraModel, joint_vector_error, load_model
 from scara_ros.dds import use_scara_profile
@@ -83,10 +83,10 @@ class Ros:
         client = self.node.create_client(srv_type, name)
         if not client.wait_for_service(timeout_sec=self.timeout):
             raise CliError(f"no {name} service: {HINT}", NO_NODE)
-        future = client.call_async(request)
-        if not spin_until_done(self.executor, future, self.timeout):
+        answer = call_service(self.executor, client, request, self.timeout)
+        if answer is None:
             raise CliError(f"{name} did not answer within {self.timeout:g} s", NO_NODE)
-        return future.result()
+        return answer
 
     def action_client(self, action_type: Any, name: str) -> ActionClient:
         """An action client whose server is up; raise CliError (exit 3) if there is none."""

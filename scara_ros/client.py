@@ -9,11 +9,14 @@ arguments reuses one generator: round trips stay at transport cost.
 from __future__ import annotations
 
 import time
+from typing import Any
 
+from rclpy.client import Client
 from rclpy.executors import Executor
 from rclpy.task import Future
 
 POLL_SEC = 0.05
+RESEND_SEC = 1.0  # an idempotent request unanswered this long is sent again
 
 
 def spin_until_done(executor: Executor, future: Future, timeout_sec: float) -> bool:
@@ -29,3 +32,22 @@ def spin_for(executor: Executor, seconds: float) -> None:
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         executor.spin_once(timeout_sec=POLL_SEC)
+
+
+def call_service(executor: Executor, client: Client, request: Any, timeout_sec: float) -> Any:
+    """The answer of ``client`` to ``request`` within ``timeout_sec``, or None.
+
+    A request sent right after the service was discovered can reach a server that has not
+    yet matched this client's reply reader; rmw_fastrtps then drops the answer ("failed to
+    send response"). So an unanswered request is sent again every RESEND_SEC: meant for
+    idempotent services (IK, FK, Jacobian), where a second answer changes nothing.
+    """
+    deadline = time.monotonic() + timeout_sec
+    while True:
+        wait = min(RESEND_SEC, deadline - time.monotonic())
+        future = client.call_async(request)
+        if spin_until_done(executor, future, wait):
+            return future.result()
+        client.remove_pending_request(future)
+        if time.monotonic() >= deadline:
+            return None

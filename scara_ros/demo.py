@@ -35,7 +35,7 @@ from sensor_msgs.msg import JointState
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveIK
-from scara_ros.client import spin_for, spin_until_done
+from scara_ros.client import call_service, spin_for, spin_until_done
 from scara_ros.dds import isolate_dds
 from scara_ros.processes import start_nodes, stop_nodes
 from scara_ros.recording import McapRecorder
@@ -231,6 +231,13 @@ class Arm:
             raise RuntimeError(f"{what} did not answer within {timeout} s")
         return future.result()
 
+    def call(self, client: Any, request: Any, what: str) -> Any:
+        """The answer of an idempotent service (sent again while unanswered)."""
+        answer = call_service(self.executor, client, request, CALL_TIMEOUT_SEC)
+        if answer is None:
+            raise RuntimeError(f"{what} did not answer within {CALL_TIMEOUT_SEC} s")
+        return answer
+
     def solve(self, step: Step) -> tuple[list[float], float]:
         """Joint target of ``step`` (IK service, seeded with the current joints) and its
         manipulability (Jacobian service, m^2)."""
@@ -238,12 +245,12 @@ class Arm:
         request = SolveIK.Request(yaw=target.yaw, elbow=step.elbow, method=step.method)
         request.position.x, request.position.y, request.position.z = target.point.tolist()
         request.seed = list(self.trace.positions[-1])
-        answer = self.wait_for(self.ik.call_async(request), CALL_TIMEOUT_SEC, "solve_ik")
+        answer = self.call(self.ik, request, "solve_ik")
         if not answer.success:
             raise RuntimeError(f"no IK for {step.name}: {answer.message}")
         q = list(answer.solution.position)
         rates = ComputeJacobian.Request(positions=q)
-        jac = self.wait_for(self.jacobian.call_async(rates), CALL_TIMEOUT_SEC, "jacobian")
+        jac = self.call(self.jacobian, rates, "jacobian")
         return q, jac.manipulability
 
     def run(self, step: Step) -> StepResult:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from scara_ros.client import spin_until_done
+from scara_ros.client import call_service
 from scara_ros.dds import isolate_dds
 
 isolate_dds()  # before any rclpy context: LOCALHOST discovery, a domain of this run's own
@@ -82,9 +82,9 @@ class RosClient:
         if client is None:
             client = self._clients[name] = self.node.create_client(srv_type, name)
         assert client.wait_for_service(timeout_sec=timeout), f"{name} is not available"
-        future = client.call_async(request)
-        assert spin_until_done(self.executor, future, timeout), f"{name} did not answer"
-        return future.result()
+        answer = call_service(self.executor, client, request, timeout)
+        assert answer is not None, f"{name} did not answer"
+        return answer
 
     def spin_until(self, condition, timeout: float = 5.0) -> bool:
         """Spin until ``condition()`` is true; return whether it became true in time."""

@@ -24,6 +24,7 @@ from scara_ros.client import spin_until_done
 from scara_ros.core.model import load_model
 
 MODEL = load_model()
+STARTUP_SEC = 20.0  # s: a node starting on a busy 2-core machine, with discovery
 
 
 @pytest.fixture(scope="module")
@@ -177,7 +178,7 @@ def test_a_dump_is_a_params_file_the_simulator_starts_with(
     try:
         assert ros_client.spin_until(
             lambda: "/dumped/joint_states" in dict(ros_client.node.get_topic_names_and_types()),
-            10.0,
+            STARTUP_SEC,
         ), node.log()
         assert node.process.poll() is None, node.log()
     finally:

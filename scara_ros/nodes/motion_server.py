@@ -82,6 +82,7 @@ class MotionServer:
         )
         self.active: tuple[ServerGoalHandle, Execution] | None = None
         self.start_failures: dict[bytes, str] = {}  # goal id: why its plan failed at start
+        self.checked: dict[int, tuple] = {}  # id of an accepted request: (request, Goal)
         group = ReentrantCallbackGroup()
         for action, name in ((MoveJoints, "move_joints"), (MoveToPose, "move_to_pose")):
             ActionServer(
@@ -137,21 +138,25 @@ class MotionServer:
         return problem or Goal(np.array(q), mode, scaling)
 
     def check_goal(self, request) -> GoalResponse:
-        """Accept a goal that can be planned from the reference now (this thread's planner)."""
+        """Accept a goal that can be planned from the reference now (this thread's planner);
+        keep what it was checked as (one IK per MoveToPose) for :meth:`start`."""
         goal = self.goal_of(request)
         if not isinstance(goal, str):
             with self.lock:
                 current = self.motion.current()
             result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
+            if result.success:
+                self.checked[id(request)] = (request, goal)
+                return GoalResponse.ACCEPT
             goal = result.reason
-        if goal:
-            self.node.get_logger().warn(f"goal rejected: {goal}")
-            return GoalResponse.REJECT
-        return GoalResponse.ACCEPT
+        self.node.get_logger().warn(f"goal rejected: {goal}")
+        return GoalResponse.REJECT
 
     def start(self, handle: ServerGoalHandle) -> None:
         """Plan the accepted goal from the current reference and make it the active one."""
-        goal = self.goal_of(handle.request)
+        request, goal = self.checked.pop(id(handle.request), (None, None))
+        if request is not handle.request:
+            goal = self.goal_of(handle.request)
         with self.lock:
             current = self.motion.current()
             result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
