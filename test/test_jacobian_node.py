@@ -97,6 +97,7 @@ def test_pose_and_twist_follow_joint_states(ros_client, topics):
 
 def test_non_finite_joint_states_publish_nothing(ros_client, topics):
     inboxes, publishers = topics
+    ros_client.spin_until(lambda: False, timeout=0.5)  # answers to earlier tests arrive
     count = len(inboxes["pose"].messages)
     for _ in range(5):
         publishers["joint_states"].publish(joint_state([math.nan, 0.0, 0.1, 0.0]))
