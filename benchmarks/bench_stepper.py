@@ -10,8 +10,9 @@
    held over each 1 ms control step (solve_ivp restarts every step).
 3. Real-time factor of ONE arm: bare ``SingleArmLoop.step`` calls in a Python loop, and
    ``ArmSimulation.advance(10)`` with its energy guard, as the joint-simulator node calls it,
-   for every integrator (targets: >= 120 with RKAM, so that the node with its publishing
-   stays above 50; >= 2, real time, with the numpy ones).
+   for every integrator, and each one's cost per dynamics evaluation (stage) against RKAM's
+   (targets: >= 120 with RKAM, so that the node with its publishing stays above 50; every
+   integrator's cost per stage at most twice RKAM's).
 
 Timings are the best of several repeats (the machine is shared). scipy is needed here only.
 Run: ``python benchmarks/bench_stepper.py``.
@@ -183,7 +184,7 @@ def simulation_real_time_factor(
     simulator = load_params_file(config_path("simulator.yaml"))
     settings = SimulationSettings.from_params(simulator)
     settings = dataclasses.replace(settings, integrator=integrator)
-    calls = 300 if integrator == "rkam" else 20
+    calls = 300
 
     def run() -> None:
         simulation = ArmSimulation(model, gains, settings)
@@ -192,6 +193,9 @@ def simulation_real_time_factor(
             simulation.advance(STEPS_PER_MESSAGE)
 
     return calls * STEPS_PER_MESSAGE * settings.dt / best_time(run, repeats=7)
+
+
+STAGES = {"rkam": 3, "rkgm1": 2, "rkgm2": 2, "rk4": 4, "euler": 1}  # evaluations per step
 
 
 def main() -> None:
@@ -218,9 +222,14 @@ def main() -> None:
     factor = single_arm_real_time_factor(model, gains)
     print(f"one arm, SingleArmLoop.step in a Python loop: real-time factor {factor:.0f}")
     print(f"one arm, ArmSimulation.advance({STEPS_PER_MESSAGE}) with the energy guard:")
-    for integrator in STEPPERS:
-        factor = simulation_real_time_factor(model, gains, integrator)
-        print(f"  {integrator:6s}: real-time factor {factor:6.1f}")
+    factors = {name: simulation_real_time_factor(model, gains, name) for name in STEPPERS}
+    rkam_stage = 1.0 / (factors["rkam"] * STAGES["rkam"])
+    for integrator, factor in factors.items():
+        per_stage = 1.0 / (factor * STAGES[integrator]) / rkam_stage
+        print(
+            f"  {integrator:6s}: real-time factor {factor:6.1f};"
+            f" cost per stage {per_stage:.2f} x RKAM's"
+        )
 
 
 if __name__ == "__main__":

@@ -8,10 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from scara_ros.core.control import ComputedTorqueGains, SingleArmLoop
+from scara_ros.core.control import (
+    ComputedTorqueGains,
+    JointReference,
+    SingleArmLoop,
+    closed_loop_step,
+)
 from scara_ros.core.dynamics import load_dynamics
+from scara_ros.core.integrators import STEPPERS, get_stepper
 from scara_ros.core.params import ConfigError, config_path, load_params_file
-from scara_ros.core.simulation import ArmSimulation, ArrayArmLoop, SimulationSettings, energy
+from scara_ros.core.simulation import ArmSimulation, SimulationSettings, energy
 
 VALUES = load_params_file(config_path("simulator.yaml")) | load_params_file(
     config_path("dynamics.yaml")
@@ -85,15 +91,28 @@ def test_rkam_conserves_the_energy_of_the_same_free_arm():
     assert energy(free, sim.loop.q, sim.loop.qd) == pytest.approx(start_energy, rel=1e-6)
 
 
-def test_the_float_loop_runs_like_the_array_loop_and_counts_the_same_work():
+def array_loop(integrator: str, start, target, steps: int, dt: float):
+    """The numpy reference: :func:`closed_loop_step` of one arm; state, torque and work."""
+    stepper = get_stepper(integrator)
+    reference = JointReference(np.array(target), np.full(4, 0.1), np.zeros(4))
+    q, qd, torque, work = np.array(start), np.zeros(4), np.zeros(4), 0.0
+    for _ in range(steps):
+        q1, qd, torque = closed_loop_step(MODEL, GAINS, reference, q, qd, dt, stepper)
+        work += float(torque @ (q1 - q))
+        q = q1
+    return q, qd, torque, work
+
+
+@pytest.mark.parametrize("integrator", list(STEPPERS))
+def test_the_float_loop_runs_like_numpy_and_counts_the_same_work(integrator):
     start, target = [0.1, 0.4, 0.02, -0.3], [0.5, 1.1, 0.2, 0.4]
-    floats, array = SingleArmLoop(MODEL, GAINS, start), ArrayArmLoop(MODEL, GAINS, "rkam", start)
-    for loop in (floats, array):
-        loop.command(target, [0.1] * 4, [0.0] * 4)
+    floats = SingleArmLoop(MODEL, GAINS, start, integrator=integrator)
+    floats.command(target, [0.1] * 4, [0.0] * 4)
     work = floats.run(200, 1e-3)
-    assert work == pytest.approx(array.run(200, 1e-3), rel=1e-12)
-    for name in ("q", "qd", "torque"):
-        np.testing.assert_allclose(getattr(floats, name), getattr(array, name), rtol=1e-12)
+    q, qd, torque, array_work = array_loop(integrator, start, target, 200, 1e-3)
+    assert work == pytest.approx(array_work, rel=1e-12)
+    for got, expected in ((floats.q, q), (floats.qd, qd), (floats.torque, torque)):
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
     gain = energy(MODEL, floats.q, floats.qd) - energy(MODEL, start, [0.0] * 4)
     assert 0.0 < gain < work  # friction takes its share of the actuators' work
 

@@ -14,8 +14,10 @@ a chosen stepper; :class:`SingleArmLoop` is the same loop for one arm in Python 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -36,7 +38,7 @@ from scara_ros.core.dynamics import (
     solve_dynamics,
     stacked,
 )
-from scara_ros.core.integrators import RKAM, Stepper
+from scara_ros.core.integrators import RKAM, RKGM1, RKGM2, ParallelTwoStage, Stepper, get_stepper
 from scara_ros.core.params import ParamSpec
 
 CONTROL_PARAMS: tuple[ParamSpec, ...] = (
@@ -183,8 +185,9 @@ def closed_loop_step(
 
 
 class SingleArmLoop:
-    """:func:`closed_loop_step` with RKAM for ONE arm, in Python floats: the same model, law
-    and formula without numpy's per-call cost, for a node stepping in a loop.
+    """:func:`closed_loop_step` for ONE arm, in Python floats: the same model, law and
+    formula (``integrator``, any of :data:`STEPPERS`) without numpy's per-call cost, for a
+    node stepping in a loop.
 
     ``q`` and ``qd`` (lists of 4 floats) are the joint state and ``torque`` the torque of the
     last step (N m, N m, N, N m); it holds its initial position until :meth:`command` sets a
@@ -197,8 +200,10 @@ class SingleArmLoop:
         gains: ComputedTorqueGains,
         q: Sequence[float],
         qd: Sequence[float] = ZERO,
+        integrator: str = "rkam",
     ) -> None:
-        self.model, self.gains = model, gains
+        get_stepper(integrator)  # ConfigError for an unknown name
+        self.model, self.gains, self._step = model, gains, FLOAT_STEPS[integrator]
         self.q, self.qd = [float(x) for x in q], [float(x) for x in qd]
         self.torque = list(ZERO)
         self.command(self.q)
@@ -226,14 +231,14 @@ class SingleArmLoop:
 
     def run(self, steps: int, dt: float) -> float:
         """Advance ``steps`` steps of ``dt`` s; return the work the actuators did (J)."""
-        model, gains, reference = self.model, self.gains, self._reference
+        model, gains, reference, step = self.model, self.gains, self._reference, self._step
         limits = model.effort_limit
         q, qd, torque, work = tuple(self.q), tuple(self.qd), self.torque, 0.0
         for _ in range(steps):
             inertia, bias, raw = torque_terms(model, gains, float_cos_sin, reference, q, qd)
             torque = _saturated(raw, limits)
             first = solve_dynamics(inertia, bias, torque)
-            q1, qd = rkam_held_torque(model, torque, q, qd, first, dt)
+            q1, qd = step(model, torque, q, qd, first, dt)
             work += _held_torque_work(torque, q, q1)
             q = q1
         self.q, self.qd, self.torque = list(q), list(qd), list(torque)
@@ -298,3 +303,94 @@ def rkam_held_torque(
         v4 + h * (b1 * a4 + b2 * u24 + b3 * u34),
     )
     return positions, rates
+
+
+def geometric_held_torque(
+    formula: ParallelTwoStage,
+    model: ScaraDynamics,
+    torque: Terms,
+    q: Terms,
+    qd: Terms,
+    first: Terms,
+    h: float,
+) -> tuple[Terms, Terms]:
+    """A one-node geometric-mean :class:`ParallelTwoStage` step (RKGM I or II) of ``h`` s of
+    one arm under a held ``torque``, in Python floats; ``first`` is q'' at (q, qd)."""
+    (node,), (w1, w2) = formula.nodes, formula.weights
+    offset = h * node
+    (x1, x2, x3, x4), (v1, v2, v3, v4), (a1, a2, a3, a4) = q, qd, first
+    k = v1 + offset * a1, v2 + offset * a2, v3 + offset * a3, v4 + offset * a4
+    y = x1 + offset * v1, x2 + offset * v2, x3 + offset * v3, x4 + offset * v4
+    u1, u2, u3, u4 = acceleration_terms(model, float_cos_sin, y, k, torque)
+    k1, k2, k3, k4 = k
+    return (
+        (
+            x1 + h * _geometric_mean(w1, w2, v1, k1),
+            x2 + h * _geometric_mean(w1, w2, v2, k2),
+            x3 + h * _geometric_mean(w1, w2, v3, k3),
+            x4 + h * _geometric_mean(w1, w2, v4, k4),
+        ),
+        (
+            v1 + h * _geometric_mean(w1, w2, a1, u1),
+            v2 + h * _geometric_mean(w1, w2, a2, u2),
+            v3 + h * _geometric_mean(w1, w2, a3, u3),
+            v4 + h * _geometric_mean(w1, w2, a4, u4),
+        ),
+    )
+
+
+def _geometric_mean(w1: float, w2: float, first: float, second: float) -> float:
+    """first^w1 second^w2 with their common sign; the arithmetic mean where they are zero or
+    of different signs (:func:`sign_aware_geometric_mean`'s rule, in floats)."""
+    if first * second > 0.0:
+        magnitude = math.exp(w1 * math.log(abs(first)) + w2 * math.log(abs(second)))
+        return math.copysign(magnitude, first)
+    return w1 * first + w2 * second
+
+
+def rk4_held_torque(
+    model: ScaraDynamics, torque: Terms, q: Terms, qd: Terms, first: Terms, h: float
+) -> tuple[Terms, Terms]:
+    """:func:`rk4`'s step of ``h`` s of one arm under a held ``torque``, in Python floats."""
+    half = 0.5 * h
+
+    def along(rates: Terms, slopes: Terms, scale: float) -> tuple[Terms, Terms]:
+        stage = tuple(v + scale * a for v, a in zip(qd, slopes, strict=True))
+        points = tuple(x + scale * v for x, v in zip(q, rates, strict=True))
+        return stage, acceleration_terms(model, float_cos_sin, points, stage, torque)
+
+    v2, a2 = along(qd, first, half)
+    v3, a3 = along(v2, a2, half)
+    v4, a4 = along(v3, a3, h)
+    sixth = h / 6.0
+    return (
+        tuple(
+            x + sixth * (v1 + 2.0 * (w2 + w3) + w4)
+            for x, v1, w2, w3, w4 in zip(q, qd, v2, v3, v4, strict=True)
+        ),
+        tuple(
+            v + sixth * (b1 + 2.0 * (b2 + b3) + b4)
+            for v, b1, b2, b3, b4 in zip(qd, first, a2, a3, a4, strict=True)
+        ),
+    )
+
+
+def euler_held_torque(
+    model: ScaraDynamics, torque: Terms, q: Terms, qd: Terms, first: Terms, h: float
+) -> tuple[Terms, Terms]:
+    """:func:`euler`'s step of ``h`` s of one arm, in Python floats."""
+    (x1, x2, x3, x4), (v1, v2, v3, v4), (a1, a2, a3, a4) = q, qd, first
+    return (
+        (x1 + h * v1, x2 + h * v2, x3 + h * v3, x4 + h * v4),
+        (v1 + h * a1, v2 + h * a2, v3 + h * a3, v4 + h * a4),
+    )
+
+
+FLOAT_STEPS = {
+    "rkam": rkam_held_torque,
+    "rkgm1": partial(geometric_held_torque, RKGM1),
+    "rkgm2": partial(geometric_held_torque, RKGM2),
+    "rk4": rk4_held_torque,
+    "euler": euler_held_torque,
+}
+"""The float step of one arm under a held torque for each of :data:`STEPPERS`' names."""

@@ -20,9 +20,7 @@ import numpy as np
 from scara_ros.core.control import (
     ZERO,
     ComputedTorqueGains,
-    JointReference,
     SingleArmLoop,
-    closed_loop_step,
 )
 from scara_ros.core.dynamics import ScaraDynamics, float_cos_sin, kinetic_energy_terms
 from scara_ros.core.integrators import STEPPERS, get_stepper
@@ -79,39 +77,6 @@ class ArmLoop(Protocol):
     def run(self, steps: int, dt: float) -> float: ...
 
 
-class ArrayArmLoop:
-    """:func:`closed_loop_step` for one arm with any stepper, through numpy."""
-
-    def __init__(
-        self,
-        model: ScaraDynamics,
-        gains: ComputedTorqueGains,
-        stepper_name: str,
-        q: Sequence[float],
-        qd: Sequence[float] = ZERO,
-    ) -> None:
-        self.model, self.gains, self.stepper = model, gains, get_stepper(stepper_name)
-        self.q, self.qd, self.torque = [float(x) for x in q], [float(x) for x in qd], [0.0] * 4
-        self.command(self.q, ZERO, ZERO)
-
-    def command(self, position, velocity, acceleration) -> None:
-        self.commanded = (position, velocity, acceleration)
-        self.reference = JointReference(
-            np.array(position, dtype=float), np.array(velocity), np.array(acceleration)
-        )
-
-    def run(self, steps: int, dt: float) -> float:
-        """Advance ``steps`` steps of ``dt`` s; return the work the actuators did (J)."""
-        model, gains, reference, stepper = self.model, self.gains, self.reference, self.stepper
-        q, qd, torque, work = np.array(self.q), np.array(self.qd), np.array(self.torque), 0.0
-        for _ in range(steps):
-            q1, qd, torque = closed_loop_step(model, gains, reference, q, qd, dt, stepper)
-            work += float(torque @ (q1 - q))
-            q = q1
-        self.q, self.qd, self.torque = q.tolist(), qd.tolist(), torque.tolist()
-        return work
-
-
 def make_loop(
     model: ScaraDynamics,
     gains: ComputedTorqueGains,
@@ -119,10 +84,8 @@ def make_loop(
     q: Sequence[float],
     qd: Sequence[float] = ZERO,
 ) -> ArmLoop:
-    """The fastest loop for ``integrator``: pure floats for RKAM, numpy for the others."""
-    if integrator == "rkam":
-        return SingleArmLoop(model, gains, q, qd)
-    return ArrayArmLoop(model, gains, integrator, q, qd)
+    """The fastest loop for ``integrator``: one arm in Python floats."""
+    return SingleArmLoop(model, gains, q, qd, integrator)
 
 
 def energy(model: ScaraDynamics, q: Sequence[float], qd: Sequence[float]) -> float:
