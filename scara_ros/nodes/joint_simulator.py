@@ -7,10 +7,9 @@ the simulated time on ``/clock`` (which exists only then) and stamps with it. Ge
 dynamics and ``dt`` are read-only; every other parameter applies live, at a step boundary.
 Services ``scara/reset``, ``scara/pause`` and ``scara/step`` (steps while paused);
 ``scara/simulator_status`` reports, about once a second, the simulated time, the achieved
-real-time factor and how far behind the loop runs (under overload it sleeps all the same and
-lets simulated time slip), and at once a numerical blow-up or a fault in the loop, after
-which the last finite state is held. The reference comes from the
-motion interfaces
+real-time factor and how far behind the loop runs (behind schedule it catches up for at most
+1 s, then simulated time slips), and at once a numerical blow-up or a fault in the loop,
+after which the last finite state is held. The reference comes from the motion interfaces
 (:mod:`scara_ros.nodes.motion_server`); with none the arm holds its position.
 """
 

@@ -157,11 +157,14 @@ class MotionServer:
         request, goal = self.checked.pop(id(handle.request), (None, None))
         if request is not handle.request:
             goal = self.goal_of(handle.request)
-        with self.lock:
-            current = self.motion.current()
-            result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
-            if result.success:
-                self.run_plan(result.plan, handle, "a newer goal")
+        if isinstance(goal, str):
+            result = PlanResult(False, goal, None)
+        else:
+            with self.lock:
+                current = self.motion.current()
+                result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
+                if result.success:
+                    self.run_plan(result.plan, handle, "a newer goal")
         if not result.success:
             self.node.get_logger().error(f"goal aborted: {result.reason}")
             self.start_failures[bytes(handle.goal_id.uuid)] = result.reason
