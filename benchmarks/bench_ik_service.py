@@ -19,7 +19,7 @@ from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
 from scara_interfaces.srv import SolveIK
-from scara_ros.client import spin_until_done
+from scara_ros.client import call_service, spin_until_done
 from scara_ros.core.kinematics import forward
 from scara_ros.core.model import load_model
 from scara_ros.dds import isolate_dds
@@ -75,6 +75,8 @@ def main() -> None:
         for client, requests in cases.values():
             if not client.wait_for_service(timeout_sec=20.0):
                 raise RuntimeError(f"{client.srv_name} is not available")
+            if call_service(executor, client, requests[0], timeout_sec=10.0) is None:
+                raise RuntimeError(f"{client.srv_name} did not answer")
             round_trips(executor, client, requests[:WARMUP])
         samples = {name: [] for name in cases}
         for start in range(0, len(ik), CALLS_PER_ROUND):
@@ -85,7 +87,11 @@ def main() -> None:
     finally:
         for server in servers:
             server.send_signal(signal.SIGINT)
-            server.wait(timeout=10)
+        for server in servers:
+            try:
+                server.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                server.kill()
         node.destroy_node()
         rclpy.try_shutdown()
 
