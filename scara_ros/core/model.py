@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 from typing import Any
@@ -83,6 +83,16 @@ MODEL_PARAMS: tuple[ParamSpec, ...] = (
         minimum=0.0,
     ),
 )
+
+
+def model_params(*used: str) -> tuple[ParamSpec, ...]:
+    """MODEL_PARAMS for a node that uses the tunables under the prefixes ``used`` ("ik.",
+    "velocity."): the others are read-only there, so a set is refused, not ignored."""
+    return tuple(
+        spec if spec.read_only or spec.name.startswith(used) else replace(spec, read_only=True)
+        for spec in MODEL_PARAMS
+    )
+
 
 _FIELD_PARAMS = {
     "l1": "geometry.l1",

@@ -2,7 +2,8 @@
 
 Entry point ``scara_ik_service``. Requests are checked and solved by the core; a refused
 request gets ``success = false`` and a message naming the problem and the limit. The
-geometry is read-only; ``ik.reach_tolerance`` and ``velocity.*`` apply live.
+geometry is read-only (and ``velocity.*``, which it does not use); ``ik.reach_tolerance``
+applies live.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from sensor_msgs.msg import JointState
 
 from scara_interfaces.srv import SolveFK, SolveIK
 from scara_ros.core.kinematics import forward
-from scara_ros.core.model import JOINT_NAMES, MODEL_PARAMS, ScaraModel
+from scara_ros.core.model import JOINT_NAMES, ScaraModel, model_params
 from scara_ros.nodes.convert import joint_vector, solve_pose
 from scara_ros.nodes.params import apply_live, declare, run
 
@@ -22,9 +23,10 @@ class IKServiceNode(Node):
 
     def __init__(self) -> None:
         super().__init__("scara_ik_service")
-        values = declare(self, MODEL_PARAMS)
+        specs = model_params("ik.")
+        values = declare(self, specs)
         self.model = ScaraModel.from_params(values)
-        apply_live(self, MODEL_PARAMS, values, self.set_model)
+        apply_live(self, specs, values, self.set_model)
         self.create_service(SolveIK, "scara/solve_ik", self.solve_ik)
         self.create_service(SolveFK, "scara/solve_fk", self.solve_fk)
         self.get_logger().info("serving scara/solve_ik and scara/solve_fk")

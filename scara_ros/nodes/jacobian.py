@@ -4,7 +4,8 @@ Entry point ``scara_jacobian``. Publishes ``scara/ee_pose`` and ``scara/ee_twist
 ``joint_states`` message, serves ``scara/compute_jacobian``, and turns Cartesian velocity
 commands on ``scara/cartesian_velocity_cmd`` into joint velocities on
 ``scara/joint_velocity_cmd`` (damped near singularities, scaled to the joint speed limits).
-The geometry is read-only; ``ik.*``, ``velocity.*`` and ``frames.base`` apply live.
+The geometry is read-only (and ``ik.*``, which it does not use); ``velocity.*`` and
+``frames.base`` apply live.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from scara_ros.core.kinematics import (
     tool_jacobian,
     tool_quaternion,
 )
-from scara_ros.core.model import JOINT_NAMES, MODEL_PARAMS, ScaraModel
+from scara_ros.core.model import JOINT_NAMES, ScaraModel, model_params
 from scara_ros.core.params import ParamSpec
 from scara_ros.nodes.convert import joint_state_arrays, joint_vector
 from scara_ros.nodes.params import apply_live, declare, run
@@ -42,9 +43,10 @@ class JacobianNode(Node):
 
     def __init__(self) -> None:
         super().__init__("scara_jacobian")
-        values = declare(self, MODEL_PARAMS + FRAME_PARAMS)
+        specs = model_params("velocity.") + FRAME_PARAMS
+        values = declare(self, specs)
         self.configure(values)
-        apply_live(self, MODEL_PARAMS + FRAME_PARAMS, values, self.configure)
+        apply_live(self, specs, values, self.configure)
         self.q: np.ndarray | None = None
         self.pose_pub = self.create_publisher(PoseStamped, "scara/ee_pose", 10)
         self.twist_pub = self.create_publisher(TwistStamped, "scara/ee_twist", 10)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -31,7 +31,7 @@ from std_srvs.srv import SetBool, Trigger
 from scara_interfaces.srv import Step
 from scara_ros.core.control import CONTROL_PARAMS, ComputedTorqueGains
 from scara_ros.core.dynamics import DYNAMICS_PARAMS, ScaraDynamics
-from scara_ros.core.model import JOINT_NAMES, MODEL_PARAMS, ScaraModel, joint_errors
+from scara_ros.core.model import JOINT_NAMES, ScaraModel, joint_errors, model_params
 from scara_ros.core.pacing import RealTimeMeter, sleep_until
 from scara_ros.core.params import ConfigError, ParamSpec
 from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
@@ -54,13 +54,8 @@ PUBLISH_PARAMS = (
         maximum=1000.0,
     ),
 )
-# the resolved-rate tunables of the model are not used here: read-only, not ignored
-_MODEL_PARAMS = tuple(
-    replace(spec, read_only=True) if spec.name.startswith("velocity.") else spec
-    for spec in MODEL_PARAMS
-)
 SIMULATOR_PARAMS = (
-    _MODEL_PARAMS
+    model_params("ik.")  # for MoveToPose; velocity.* are the Jacobian node's
     + DYNAMICS_PARAMS
     + CONTROL_PARAMS
     + SIMULATION_PARAMS
