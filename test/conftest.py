@@ -108,6 +108,24 @@ def ros_client() -> Iterator[RosClient]:
     client.close()
 
 
+@pytest.fixture(scope="module")
+def simulator() -> Iterator[NodeProcess]:
+    """The joint simulator with its default parameters, for one test module."""
+    yield from start_node("scara_joint_simulator")
+
+
+@pytest.fixture(scope="module")
+def ik_node() -> Iterator[NodeProcess]:
+    """The IK service with its default parameters, for one test module."""
+    yield from start_node("scara_ik_service")
+
+
+@pytest.fixture(scope="module")
+def jacobian_node() -> Iterator[NodeProcess]:
+    """The Jacobian node with its default parameters, for one test module."""
+    yield from start_node("scara_jacobian")
+
+
 def start_node(entry_point: str, *args: str) -> Iterator[NodeProcess]:
     """Generator body for node fixtures: start, hand over, then stop and check a clean exit."""
     node = NodeProcess(entry_point, *args)

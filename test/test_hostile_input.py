@@ -19,7 +19,6 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
-from conftest import start_node
 from exact import angle_gap, tracking_bound
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from hypothesis import HealthCheck, Phase, given, settings
@@ -132,21 +131,6 @@ bad_scalings = st.one_of(
     st.floats(1.0, 1e9, exclude_min=True),
     st.floats(-1e9, -1e-9),
 )
-
-
-@pytest.fixture(scope="module")
-def ik_node():
-    yield from start_node("scara_ik_service")
-
-
-@pytest.fixture(scope="module")
-def jacobian_node():
-    yield from start_node("scara_jacobian")
-
-
-@pytest.fixture(scope="module")
-def simulator():
-    yield from start_node("scara_joint_simulator")
 
 
 def finite_values(msg) -> list[float]:

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from arm import Arm
 from builtin_interfaces.msg import Duration
-from conftest import start_node
 from exact import angle_gap, tracking_bound
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -28,16 +27,6 @@ PERIOD = 0.01  # s: joint_states at the default 100 Hz
 SCHEDULING_NOISE = 0.03  # s: what a busy 2-core machine adds to a gap between two messages
 BOUND = tracking_bound()
 REFERENCE_PRECISION = 1e-8  # rad or m: how far ruckig may place a reference past a limit
-
-
-@pytest.fixture(scope="module")
-def simulator():
-    yield from start_node("scara_joint_simulator")
-
-
-@pytest.fixture(scope="module")
-def ik_service():
-    yield from start_node("scara_ik_service")
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +102,7 @@ def test_a_long_trajectory_stalls_neither_the_states_nor_the_services(arm, simul
 
 
 @pytest.mark.parametrize("yaw", [1e10, 1e15, -1e300, 1e308])
-def test_huge_yaws_are_solved_on_the_circle(ros_client, ik_service, yaw):
+def test_huge_yaws_are_solved_on_the_circle(ros_client, ik_node, yaw):
     request = SolveIK.Request(yaw=yaw, elbow="right")
     request.position.x, request.position.y, request.position.z = 0.8, 0.2, 0.6
     response = ros_client.call(SolveIK, "/scara/solve_ik", request)

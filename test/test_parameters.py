@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 from arm import Arm
-from conftest import NodeProcess, start_node
+from conftest import NodeProcess
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
@@ -25,16 +25,6 @@ from scara_ros.core.model import load_model
 
 MODEL = load_model()
 STARTUP_SEC = 20.0  # s: a node starting on a busy 2-core machine, with discovery
-
-
-@pytest.fixture(scope="module")
-def simulator():
-    yield from start_node("scara_joint_simulator")
-
-
-@pytest.fixture(scope="module")
-def ik_service():
-    yield from start_node("scara_ik_service")
 
 
 class Parameters:
@@ -189,7 +179,7 @@ def test_a_dump_is_a_params_file_the_simulator_starts_with(
     assert simulator_parameters.set("publish_rate", 100.0).successful
 
 
-def test_ik_reach_tolerance_applies_live(ros_client, ik_service):
+def test_ik_reach_tolerance_applies_live(ros_client, ik_node):
     parameters = Parameters(ros_client, "/scara_ik_service")
     request = SolveIK.Request(elbow="right")
     request.position.x, request.position.z = MODEL.reach_max + 0.005, 0.6

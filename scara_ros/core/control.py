@@ -281,15 +281,9 @@ def rkam_held_torque(
     """:data:`RKAM` step of ``h`` s of one arm under a held ``torque``, in Python floats;
     ``first`` is q'' at (q, qd). :class:`ParallelTwoStage`'s arithmetic, term for term."""
     (c2, c3), (b1, b2, b3) = RKAM.nodes, RKAM.weights
-    offset2, offset3 = h * c2, h * c3
     (x1, x2, x3, x4), (v1, v2, v3, v4), (a1, a2, a3, a4) = q, qd, first
-    k2 = v1 + offset2 * a1, v2 + offset2 * a2, v3 + offset2 * a3, v4 + offset2 * a4
-    k3 = v1 + offset3 * a1, v2 + offset3 * a2, v3 + offset3 * a3, v4 + offset3 * a4
-    y2 = x1 + offset2 * v1, x2 + offset2 * v2, x3 + offset2 * v3, x4 + offset2 * v4
-    y3 = x1 + offset3 * v1, x2 + offset3 * v2, x3 + offset3 * v3, x4 + offset3 * v4
-    u21, u22, u23, u24 = acceleration_terms(model, float_cos_sin, y2, k2, torque)
-    u31, u32, u33, u34 = acceleration_terms(model, float_cos_sin, y3, k3, torque)
-    (k21, k22, k23, k24), (k31, k32, k33, k34) = k2, k3
+    (k21, k22, k23, k24), (u21, u22, u23, u24) = _stage(model, torque, q, qd, first, h * c2)
+    (k31, k32, k33, k34), (u31, u32, u33, u34) = _stage(model, torque, q, qd, first, h * c3)
     positions = (
         x1 + h * (b1 * v1 + b2 * k21 + b3 * k31),
         x2 + h * (b1 * v2 + b2 * k22 + b3 * k32),
@@ -305,6 +299,16 @@ def rkam_held_torque(
     return positions, rates
 
 
+def _stage(
+    model: ScaraDynamics, torque: Terms, q: Terms, qd: Terms, first: Terms, offset: float
+) -> tuple[Terms, Terms]:
+    """A parallel stage ``offset`` s on from (q, qd) along ``first``: its rates and q''."""
+    (x1, x2, x3, x4), (v1, v2, v3, v4), (a1, a2, a3, a4) = q, qd, first
+    rates = v1 + offset * a1, v2 + offset * a2, v3 + offset * a3, v4 + offset * a4
+    points = x1 + offset * v1, x2 + offset * v2, x3 + offset * v3, x4 + offset * v4
+    return rates, acceleration_terms(model, float_cos_sin, points, rates, torque)
+
+
 def geometric_held_torque(
     formula: ParallelTwoStage,
     model: ScaraDynamics,
@@ -317,12 +321,8 @@ def geometric_held_torque(
     """A one-node geometric-mean :class:`ParallelTwoStage` step (RKGM I or II) of ``h`` s of
     one arm under a held ``torque``, in Python floats; ``first`` is q'' at (q, qd)."""
     (node,), (w1, w2) = formula.nodes, formula.weights
-    offset = h * node
     (x1, x2, x3, x4), (v1, v2, v3, v4), (a1, a2, a3, a4) = q, qd, first
-    k = v1 + offset * a1, v2 + offset * a2, v3 + offset * a3, v4 + offset * a4
-    y = x1 + offset * v1, x2 + offset * v2, x3 + offset * v3, x4 + offset * v4
-    u1, u2, u3, u4 = acceleration_terms(model, float_cos_sin, y, k, torque)
-    k1, k2, k3, k4 = k
+    (k1, k2, k3, k4), (u1, u2, u3, u4) = _stage(model, torque, q, qd, first, h * node)
     return (
         (
             x1 + h * _geometric_mean(w1, w2, v1, k1),
