@@ -30,7 +30,6 @@ from scipy.integrate import solve_ivp
 
 from scara_ros.core.control import (
     ComputedTorqueGains,
-    JointReference,
     SingleArmLoop,
     closed_loop_step,
     computed_torque,
@@ -38,6 +37,7 @@ from scara_ros.core.control import (
 from scara_ros.core.dynamics import ScaraDynamics, forward_dynamics, load_dynamics
 from scara_ros.core.integrators import RKAM, STEPPERS, Acceleration
 from scara_ros.core.params import config_path, load_params_file
+from scara_ros.core.sample import JointSample
 from scara_ros.core.simulation import ArmSimulation, SimulationSettings
 
 DT = 1e-3  # s
@@ -49,10 +49,10 @@ STEPS_PER_MESSAGE = 10  # the node's advance() per joint_states message: 100 Hz 
 SIMULATION_TARGET = [0.3, 0.9, 0.1, 0.2]  # rad, rad, m, rad: a move that saturates at first
 
 
-def arms(count: int, seed: int = 0) -> tuple[np.ndarray, JointReference]:
+def arms(count: int, seed: int = 0) -> tuple[np.ndarray, JointSample]:
     """Random start positions of ``count`` arms and set points near them."""
     start = np.random.default_rng(seed).uniform(START_LOW, START_HIGH, (count, 4))
-    return start, JointReference.hold(start + MOVE)
+    return start, JointSample.at_rest(start + MOVE)
 
 
 def best_time(run: Callable[[], object], repeats: int) -> float:
@@ -79,7 +79,7 @@ def batched_throughput(model: ScaraDynamics, gains: ComputedTorqueGains, count: 
 
 
 def continuous_closed_loop(
-    model: ScaraDynamics, gains: ComputedTorqueGains, reference: JointReference
+    model: ScaraDynamics, gains: ComputedTorqueGains, reference: JointSample
 ) -> Acceleration:
     """q'' of the arms with the torque law evaluated inside the right-hand side."""
 

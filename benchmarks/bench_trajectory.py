@@ -1,4 +1,4 @@
-"""Planning time per 4-joint move through scara_ros.core.trajectory against bare ruckig.
+"""Planning time per 4-joint move through scara_ros.core.planner against bare ruckig.
 
 Run: ``python benchmarks/bench_trajectory.py [--moves N]``. Random rest states and targets
 within the limits of config/arm.yaml and config/motion.yaml; every move is timed alone
@@ -23,8 +23,10 @@ import ruckig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # measure this source tree
 
-from scara_ros.core import trajectory
-from scara_ros.core.trajectory import JointSample, MotionLimits, load_motion_limits, plan_move
+from scara_ros.core import planner
+from scara_ros.core.limits import MotionLimits, load_motion_limits
+from scara_ros.core.planner import plan_move
+from scara_ros.core.sample import JointSample
 
 MAX_MICROSECONDS = 50.0
 WARM_UP = 200
@@ -98,11 +100,11 @@ def main() -> None:
     rest = [JointSample.at_rest(start) for start in starts]
     pairs = list(zip(starts.tolist(), targets.tolist(), strict=True))
     direct = DirectRuckig(limits)
-    print(f"core: {trajectory.__file__}")
+    print(f"core: {planner.__file__}")
     print(f"{args.moves} random moves per case; load average {os.getloadavg()[0]:.2f}")
     print(f"{'case':14} {'p50 us':>7} {'p99 us':>7} {'ruckig p50':>11} {'ruckig p99':>10} ratios")
     all_met = True
-    for mode in trajectory.MODES:
+    for mode in planner.MODES:
         requests = [(limits, s, t, mode) for s, t in zip(rest, targets, strict=True)]
         wrapped = microseconds(plan_move, requests)
         all_met &= report(mode, wrapped, microseconds(getattr(direct, mode), pairs))

@@ -1,5 +1,5 @@
 # Motion limits of the AdeptThree trajectory planner and velocity follower (SI units, REP 103).
-# Schema: MOTION_PARAMS in scara_ros/core/trajectory.py. The speed limits are not repeated
+# Schema: MOTION_PARAMS in scara_ros/core/limits.py. The speed limits are not repeated
 # here: they are joints.max_velocity in config/arm.yaml, and so are the position limits.
 # Joint order: joint1 (rad), joint2 (rad), joint3 = d3 (m, down positive), joint4 (rad).
 # Floats only (0.0, not 0): ROS 2 types a list with an integer in it differently.
@@ -25,3 +25,7 @@
       # (a very small velocity_scaling, a far-off time_from_start) is refused. An hour is
       # far beyond any cell's cycle; ruckig itself cannot plan beyond 7.6e3 s.
       max_duration: 3600.0
+      # s; assumed: after a goal's plan ends, the arm has this long to come within
+      # goal_tolerance of the target, else the goal aborts; the computed-torque loop's
+      # slowest joint (omega 20 rad/s, critically damped) settles to 1e-3 of a step in 0.5 s.
+      settle_time: 1.0

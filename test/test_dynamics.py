@@ -11,7 +11,6 @@ import pytest
 from scara_ros import paper
 from scara_ros.core.control import (
     ComputedTorqueGains,
-    JointReference,
     SingleArmLoop,
     closed_loop_step,
     computed_torque,
@@ -33,6 +32,7 @@ from scara_ros.core.dynamics import (
 from scara_ros.core.integrators import MEASURED_ORDER, RKAM, STEPPERS, integrate
 from scara_ros.core.model import load_model
 from scara_ros.core.params import ConfigError, config_path, load_params_file
+from scara_ros.core.sample import JointSample
 
 VALUES = load_params_file(config_path("dynamics.yaml"))
 LINKS = (0.5334, 0.5334)  # m, any positive lengths do for these tests
@@ -202,7 +202,7 @@ SETTLING_TIME, SETTLING_TOLERANCE = 2.0, 1e-3  # s; rad and m: every joint of ev
 
 
 def test_controller_settles_within_the_effort_limits() -> None:
-    reference, q, qd = JointReference.hold(TARGET), START, np.zeros_like(START)
+    reference, q, qd = JointSample.at_rest(TARGET), START, np.zeros_like(START)
     limit, saturated = np.array(SCARA.effort_limit), False
     for step in range(round(2.5 / DT)):
         q, qd, torque = closed_loop_step(SCARA, GAINS, reference, q, qd, DT)
@@ -216,7 +216,7 @@ def test_controller_settles_within_the_effort_limits() -> None:
 def test_single_arm_loop_is_the_batched_loop() -> None:
     loop = SingleArmLoop(SCARA, GAINS, START[1])
     loop.command(TARGET[1])
-    reference, q, qd = JointReference.hold(TARGET[1]), START[1], np.zeros(4)
+    reference, q, qd = JointSample.at_rest(TARGET[1]), START[1], np.zeros(4)
     for _ in range(300):
         torque = loop.step(DT)
         q, qd, expected = closed_loop_step(SCARA, GAINS, reference, q, qd, DT)
@@ -233,7 +233,7 @@ def test_single_arm_step_is_the_batched_step_on_random_states(name: str) -> None
     q, qd, offset = random_state(model, (60,), seed=5)
     rate_offset, acceleration, _ = random_state(model, (60,), seed=6)
     spread = np.geomspace(1e-3, 1.0, len(q))[:, None]
-    reference = JointReference(q + spread * offset, qd + spread * rate_offset, acceleration)
+    reference = JointSample(q + spread * offset, qd + spread * rate_offset, acceleration)
     q1, qd1, torque = closed_loop_step(model, GAINS, reference, q, qd, DT)
     saturated = np.abs(torque) == np.array(model.effort_limit)
     assert saturated.any() and not saturated.any(axis=-1).all()  # some arms unsaturated
@@ -274,5 +274,5 @@ def test_computed_torque_follows_a_reference_trajectory_exactly() -> None:
     q, qd, _ = random_state(SCARA, (6,), seed=4)
     qd *= 0.1
     qdd = np.full((6, 4), 0.5)
-    torque = computed_torque(SCARA, GAINS, JointReference(q, qd, qdd), q, qd)
+    torque = computed_torque(SCARA, GAINS, JointSample(q, qd, qdd), q, qd)
     np.testing.assert_allclose(forward_dynamics(SCARA, q, qd, torque), qdd, atol=1e-9)

@@ -42,7 +42,7 @@ from scara_ros.core.kinematics import (
 )
 from scara_ros.core.model import JOINT_NAMES, joint_errors, load_model
 from scara_ros.core.params import config_path, load_params_file
-from scara_ros.core.trajectory import MODES
+from scara_ros.core.planner import MODES
 
 MODEL = load_model()
 TAG = "hostile"  # frame_id of every message this test publishes

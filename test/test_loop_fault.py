@@ -48,7 +48,7 @@ def inject_fault(simulator: JointSimulatorNode) -> None:
     def fail(*_):
         raise InjectedFaultError("injected by the test")
 
-    simulator.simulation.loop.command = fail
+    simulator.arm.simulation.loop.command = fail
 
 
 def test_a_fault_aborts_the_goal_reports_and_holds_until_reset(ros_client, node):

@@ -10,13 +10,13 @@ import pytest
 
 from scara_ros.core.control import (
     ComputedTorqueGains,
-    JointReference,
     SingleArmLoop,
     closed_loop_step,
 )
 from scara_ros.core.dynamics import load_dynamics
 from scara_ros.core.integrators import STEPPERS, get_stepper
 from scara_ros.core.params import ConfigError, config_path, load_params_file
+from scara_ros.core.sample import JointSample
 from scara_ros.core.simulation import ArmSimulation, SimulationSettings, energy
 
 VALUES = load_params_file(config_path("simulator.yaml")) | load_params_file(
@@ -94,7 +94,7 @@ def test_rkam_conserves_the_energy_of_the_same_free_arm():
 def array_loop(integrator: str, start, target, steps: int, dt: float):
     """The numpy reference: :func:`closed_loop_step` of one arm; state, torque and work."""
     stepper = get_stepper(integrator)
-    reference = JointReference(np.array(target), np.full(4, 0.1), np.zeros(4))
+    reference = JointSample(np.array(target), np.full(4, 0.1), np.zeros(4))
     q, qd, torque, work = np.array(start), np.zeros(4), np.zeros(4), 0.0
     for _ in range(steps):
         q1, qd, torque = closed_loop_step(MODEL, GAINS, reference, q, qd, dt, stepper)

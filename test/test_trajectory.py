@@ -12,20 +12,17 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from scara_ros.core.params import ConfigError, config_path, load_params_file
-from scara_ros.core.trajectory import (
+from scara_ros.core.limits import (
     MOTION_PARAMS,
-    JointSample,
     MotionLimits,
-    Plan,
-    Planner,
-    VelocityFollower,
     effective_velocity_scaling,
     load_motion_limits,
-    plan_move,
-    plan_waypoints,
-    planner_for,
 )
+from scara_ros.core.params import ConfigError, config_path, load_params_file
+from scara_ros.core.plan import Plan
+from scara_ros.core.planner import Planner, plan_move, plan_waypoints, planner_for
+from scara_ros.core.sample import JointSample
+from scara_ros.core.velocity_follower import VelocityFollower
 
 LIMITS = load_motion_limits()
 MODEL = LIMITS.model

@@ -5,8 +5,8 @@
 With the model exact and no saturation every joint error e = q_ref - q obeys
 e'' + Kd e' + Kp e = 0; Kp = omega^2, Kd = 2 zeta omega from a natural frequency omega (rad/s)
 and a damping ratio zeta per joint. ``sat`` clips each joint to +- its effort limit. The
-reference (q_ref, qd_ref, qdd_ref) is a :class:`JointReference`, so a trajectory generator can
-feed it; :meth:`JointReference.hold` (zero rate and acceleration) holds a position.
+reference (q_ref, qd_ref, qdd_ref) is a :class:`JointSample`, so a trajectory generator can
+feed it; :meth:`JointSample.at_rest` (zero rate and acceleration) holds a position.
 
 The loop holds the torque over each control step (zero-order hold) and steps the arm with
 a chosen stepper; :class:`SingleArmLoop` is the same loop for one arm in Python floats.
@@ -40,6 +40,7 @@ from scara_ros.core.dynamics import (
 )
 from scara_ros.core.integrators import RKAM, RKGM1, RKGM2, ParallelTwoStage, Stepper, get_stepper
 from scara_ros.core.params import ParamSpec
+from scara_ros.core.sample import JointSample
 
 CONTROL_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(
@@ -77,28 +78,6 @@ class ComputedTorqueGains:
         return cls.from_natural_frequency(params["natural_frequency"], params["damping_ratio"])
 
 
-@dataclass(frozen=True, eq=False)
-class JointReference:
-    """Desired joint positions (rad, rad, m, rad), rates and accelerations, each broadcastable
-    to (..., 4); rates and accelerations default to 0."""
-
-    position: Any
-    velocity: Any = 0.0
-    acceleration: Any = 0.0
-
-    @classmethod
-    def hold(cls, q: Any) -> JointReference:
-        """Hold position ``q`` at rest."""
-        return cls(np.array(q, dtype=float))
-
-    def components(self) -> tuple[tuple[Scalar, ...], ...]:
-        """Positions, rates and accelerations, each per joint: arrays of shape (...)."""
-        return tuple(
-            columns(np.broadcast_to(x, (4,)) if np.ndim(x) == 0 else x)
-            for x in (self.position, self.velocity, self.acceleration)
-        )
-
-
 def torque_terms(
     model: ScaraDynamics,
     gains: ComputedTorqueGains,
@@ -109,7 +88,7 @@ def torque_terms(
 ) -> tuple[Terms, Terms, Terms]:
     """Inertia and bias terms at (q, qd) and the computed torque before saturation, per
     joint component (floats or arrays); ``reference`` is (positions, rates, accelerations)
-    per joint, as :meth:`JointReference.components`."""
+    per joint, as :meth:`JointSample.components`."""
     inertia, bias = model.dynamics_terms(cos_sin, q, qd)
     command = servo_accelerations(gains, reference, q, qd)
     return inertia, bias, apply_dynamics(inertia, bias, command)
@@ -132,7 +111,7 @@ def servo_accelerations(
 
 
 def computed_torque(
-    model: ScaraDynamics, gains: ComputedTorqueGains, reference: JointReference, q: Any, qd: Any
+    model: ScaraDynamics, gains: ComputedTorqueGains, reference: JointSample, q: Any, qd: Any
 ) -> np.ndarray:
     """(..., 4) saturated computed torque (N m, N m, N, N m) at joint state ``q``, ``qd``."""
     return stacked(_saturated_torque(model, gains, reference, columns(q), columns(qd))[0])
@@ -141,7 +120,7 @@ def computed_torque(
 def _saturated_torque(
     model: ScaraDynamics,
     gains: ComputedTorqueGains,
-    reference: JointReference,
+    reference: JointSample,
     q: Sequence[np.ndarray],
     qd: Sequence[np.ndarray],
 ) -> tuple[Terms, Terms]:
@@ -158,7 +137,7 @@ def _saturated_torque(
 def closed_loop_step(
     model: ScaraDynamics,
     gains: ComputedTorqueGains,
-    reference: JointReference,
+    reference: JointSample,
     q: Any,
     qd: Any,
     dt: float,

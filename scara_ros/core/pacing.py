@@ -5,21 +5,34 @@ Times are wall seconds of ``time.monotonic()`` and simulated seconds.
 
 from __future__ import annotations
 
+import threading
 import time
 
-MAX_LAG_SEC = 1.0  # wall seconds the loop may catch up after a stall; beyond, time slips
+MAX_LAG_SEC = 0.1  # wall s a loop may fall behind and catch up; beyond that, time slips
 
 
-def sleep_until(deadline: float, idle: bool) -> float:
-    """Sleep to ``deadline`` and return it. Behind schedule (the machine was busy), catch up
-    without sleeping, but by at most MAX_LAG_SEC: beyond that, simulated time slips."""
-    now = time.monotonic()
-    if deadline <= now:
-        if idle:  # paused and unpaced: do not spin a core
-            time.sleep(0.01)
-        return max(deadline, now - MAX_LAG_SEC)
-    time.sleep(deadline - now)
-    return deadline
+class Pacer:
+    """Deadlines ``period`` wall seconds apart, waited for by sleeping, never by spinning."""
+
+    def __init__(self) -> None:
+        self.deadline = time.monotonic()
+
+    def wait(self, wake: threading.Event) -> bool:
+        """Sleep until the deadline or until ``wake`` is set (and clear it); True if the
+        deadline has come, False if woken before."""
+        timeout = self.deadline - time.monotonic()
+        if timeout > 0.0 and wake.wait(timeout):
+            wake.clear()
+            return False
+        return True
+
+    def next(self, period: float) -> None:
+        """The next deadline, ``period`` s after the last. A loop more than MAX_LAG_SEC behind
+        does not catch up: it sleeps a whole period, and simulated time slips."""
+        now = time.monotonic()
+        self.deadline += period
+        if self.deadline < now - MAX_LAG_SEC:
+            self.deadline = now + period
 
 
 class RealTimeMeter:
@@ -37,6 +50,9 @@ class RealTimeMeter:
         now = time.monotonic()
         self.behind = max(now - deadline, 0.0)
         wall0, sim0 = self._start
+        if sim_time < sim0:  # reset: measure afresh
+            self.restart(sim_time)
+            return False
         if now - wall0 < self.window:
             return False
         self.factor = (sim_time - sim0) / (now - wall0)

@@ -8,15 +8,14 @@ dynamics and ``dt`` are read-only; every other parameter applies live, at a step
 Services ``scara/reset``, ``scara/pause`` and ``scara/step`` (steps while paused);
 ``scara/simulator_status`` reports, about once a second, the simulated time, the achieved
 real-time factor and how far behind the loop runs (behind schedule it catches up for at most
-1 s, then simulated time slips), and at once a numerical blow-up or a fault in the loop,
-after which the last finite state is held. The reference comes from the motion interfaces
-(:mod:`scara_ros.nodes.motion_server`); with none the arm holds its position.
+0.1 s, then sleeps and lets simulated time slip), and at once a numerical blow-up or a fault
+in the loop, after which the last finite state is held. The reference comes from the motion
+interfaces (:mod:`scara_ros.nodes.motion_server`); with none the arm holds its position.
 """
 
 from __future__ import annotations
 
 import threading
-import time
 from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
@@ -30,12 +29,14 @@ from std_srvs.srv import SetBool, Trigger
 
 from scara_interfaces.srv import Step
 from scara_ros.core.control import CONTROL_PARAMS, ComputedTorqueGains
+from scara_ros.core.controller import ArmController, ArmSnapshot, Ticket
 from scara_ros.core.dynamics import DYNAMICS_PARAMS, ScaraDynamics
+from scara_ros.core.limits import MOTION_PARAMS, MotionLimits
 from scara_ros.core.model import JOINT_NAMES, ScaraModel, joint_errors, model_params
-from scara_ros.core.pacing import RealTimeMeter, sleep_until
+from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.core.pacing import Pacer, RealTimeMeter
 from scara_ros.core.params import ConfigError, ParamSpec
 from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
-from scara_ros.core.trajectory import MOTION_PARAMS, MotionLimits
 from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.motion_server import MotionServer
 from scara_ros.nodes.params import apply_live, declare, run
@@ -65,29 +66,31 @@ SIMULATOR_PARAMS = (
 PARAMS_FILES = ("arm.yaml", "dynamics.yaml", "simulator.yaml", "motion.yaml")
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 SLIP_FRACTION = 0.9  # an achieved real-time factor below this share of the target: behind
+ANSWER_TIMEOUT_SEC = 5.0  # wall s a service waits for the physics loop to apply its command
 
 
 class JointSimulatorNode(Node):
-    """Simulates one arm and publishes its joint states from a physics thread."""
+    """Simulates one arm and publishes its joint states from a physics thread.
+
+    The arm belongs to an :class:`ArmController`, driven by the physics thread alone:
+    services, actions and the parameter callback send it commands and read its snapshots.
+    """
 
     def __init__(self) -> None:
         super().__init__("scara_joint_simulator")
         values = declare(self, SIMULATOR_PARAMS)
-        live = _LiveSettings.from_params(values)
-        self.simulation = ArmSimulation(
-            ScaraDynamics.from_params(values, (live.geometry.l1, live.geometry.l2)),
+        self.live = live = _LiveSettings.from_params(values)
+        geometry = live.limits.model
+        simulation = ArmSimulation(
+            ScaraDynamics.from_params(values, (geometry.l1, geometry.l2)),
             live.gains,
             live.settings,
         )
-        self.steps_per_tick, self.wall_period = live.pacing
-        self.publish_clock = values["publish_clock"]
+        self.arm = ArmController(simulation, live.limits)
         self.clock_pub = None  # made and destroyed by the physics thread, after publish_clock
-        self.target_factor = values["real_time_factor"]
-        self.lock = threading.Lock()
-        self.paused = False
         self.reported = ""
-        self.meter = RealTimeMeter(self.simulation.time)
-        self.motion = MotionServer(self, self.simulation, self.lock, live.geometry, live.limits)
+        self.meter = RealTimeMeter(simulation.time)
+        self.motion = MotionServer(self, self.arm)
         apply_live(self, SIMULATOR_PARAMS, values, self.reconfigure)
         self.state_pub = self.create_publisher(JointState, "joint_states", 10)
         self.status_pub = self.create_publisher(
@@ -96,78 +99,78 @@ class JointSimulatorNode(Node):
         self.create_service(Trigger, "scara/reset", self.reset)
         self.create_service(SetBool, "scara/pause", self.pause)
         self.create_service(Step, "scara/step", self.step)
-        self.publish_status("", self.simulation.time)
+        self.publish_status(self.arm.snapshot)
         self.stop = threading.Event()
-        self.context.on_shutdown(self.stop.set)
+        self.context.on_shutdown(self.stop_physics)
         self.physics = threading.Thread(target=self.run_physics, name="physics", daemon=True)
         self.physics.start()
 
     def run_physics(self) -> None:
-        """Step, publish, and sleep to the next deadline, until the node stops."""
-        deadline = time.monotonic()
+        """Tick the arm at each deadline and publish; between deadlines, sleep, waking only
+        to apply commands; until the node stops."""
+        pacer = Pacer()
         while not self.stop.is_set():
-            with self.lock:
-                if not self.paused:
-                    self.advance(self.steps_per_tick)
-                failure = self.simulation.failure
-                sim_time = self.simulation.time
-                q, qd, effort = self.simulation.state
+            if not pacer.wait(self.arm.wake):
+                self.arm.drain()
+                continue
+            live = self.live
+            snapshot = self.arm.tick(live.steps_per_tick)
             try:
-                self.publish_state(sim_time, q, qd, effort)
-                if self.meter.update(sim_time, deadline) or failure != self.reported:
-                    self.publish_status(failure, sim_time)
-            except Exception:
-                if self.context.ok():
-                    raise
-                return  # the context shut down while publishing: the node is stopping
-            deadline = sleep_until(deadline + self.wall_period, self.paused)
+                self.publish_state(snapshot, live.publish_clock)
+                if self.meter.update(snapshot.time, pacer.deadline) or (
+                    snapshot.failure != self.reported
+                ):
+                    self.publish_status(snapshot)
+            except Exception as error:
+                if not self.context.ok():
+                    return  # the context shut down while publishing: the node is stopping
+                self.get_logger().error(f"publishing failed: {error}", throttle_duration_sec=1.0)
+            pacer.next(live.period(snapshot.paused))
 
-    def advance(self, steps: int) -> None:
-        """Step the arm ``steps`` times along the motion reference (with the lock held)."""
-        motion = self.motion.motion
-        reference = motion if motion.active else None
-        self.simulation.advance(steps, reference)
-        if reference is not None:
-            reference.observe(self.simulation.state[0])
+    def stop_physics(self) -> None:
+        self.stop.set()
+        self.arm.wake.set()
 
     def reconfigure(self, values: dict) -> None:
         """Apply live parameter values at the next step boundary, or raise ConfigError."""
         live = _LiveSettings.from_params(values)
-        with self.lock:
-            self.simulation.reconfigure(live.gains, live.settings)
-            self.motion.set_limits(live.geometry, live.limits)
-            self.steps_per_tick, self.wall_period = live.pacing
-            self.publish_clock = values["publish_clock"]
-            self.target_factor = values["real_time_factor"]
+        self.arm.reconfigure(live.gains, live.settings, live.limits)
+        self.live = live
 
-    def publish_state(self, sim_time: float, q, qd, effort) -> None:
-        msg = JointState(name=list(JOINT_NAMES), position=q, velocity=qd, effort=effort)
-        if self.publish_clock != (self.clock_pub is not None):
+    def publish_state(self, snapshot: ArmSnapshot, publish_clock: bool) -> None:
+        msg = JointState(
+            name=list(JOINT_NAMES),
+            position=snapshot.position,
+            velocity=snapshot.velocity,
+            effort=snapshot.effort,
+        )
+        if publish_clock != (self.clock_pub is not None):
             self.clock_pub = _toggled(self, self.clock_pub)
         if self.clock_pub is not None:
-            msg.header.stamp = _stamp(sim_time)
+            msg.header.stamp = _stamp(snapshot.time)
             self.clock_pub.publish(Clock(clock=msg.header.stamp))
         else:
             msg.header.stamp = self.get_clock().now().to_msg()
         self.state_pub.publish(msg)
 
-    def publish_status(self, failure: str, sim_time: float) -> None:
+    def publish_status(self, snapshot: ArmSnapshot) -> None:
         """Report on the latched status topic: a failure, or how the simulation runs."""
+        failure = snapshot.failure
         if failure and failure != self.reported:
             self.get_logger().error(f"{failure}; holding the last finite state")
         self.reported = failure
-        meter, target = self.meter, self.target_factor
+        meter, target = self.meter, self.live.target_factor
         values = {
-            "simulated_time": f"{sim_time:.3f}",
+            "simulated_time": f"{snapshot.time:.3f}",
             "real_time_factor": f"{meter.factor:.3f}",
             "target_real_time_factor": f"{target:g}",
             "behind": f"{meter.behind:.3f}",
-            "integrator": self.simulation.settings.integrator,
-            "paused": str(self.paused).lower(),
+            "integrator": snapshot.integrator,
+            "paused": str(snapshot.paused).lower(),
         }
         if failure:
             level, message = DiagnosticStatus.ERROR, failure
-        elif self.paused:
+        elif snapshot.paused:
             level, message = DiagnosticStatus.OK, "paused"
         elif 0.0 < meter.factor < SLIP_FRACTION * target:
             level = DiagnosticStatus.WARN
@@ -185,45 +188,34 @@ class JointSimulatorNode(Node):
 
     def reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Back to the configured initial state, running, holding it."""
-        with self.lock:
-            self.simulation.reset()
-            self.motion.preempt("a reset")
-            self.motion.motion.hold(self.simulation.state[0])
-            self.meter.restart(self.simulation.time)
-        response.success = True
-        response.message = "reset to the initial state"
+        outcome = self.answer(self.arm.reset())
+        response.success, response.message = outcome.success, outcome.reason
         return response
 
     def pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         """Pause (true) or resume (false) the physics; joint_states keep coming."""
-        with self.lock:
-            self.paused = request.data
-        response.success = True
-        response.message = "paused" if request.data else "running"
+        outcome = self.answer(self.arm.pause(request.data))
+        response.success, response.message = outcome.success, outcome.reason
         return response
 
     def step(self, request: Step.Request, response: Step.Response) -> Step.Response:
         """Advance the paused arm by ``request.steps`` physics steps; say the new time."""
-        with self.lock:
-            problem = self.step_refusal(request.steps)
-            if not problem:
-                self.advance(request.steps)
-                problem = self.simulation.failure
-            response.sim_time = _stamp(self.simulation.time)
-        response.success, response.message = not problem, problem
+        outcome = self.answer(self.arm.step(request.steps))
+        response.success, response.message = outcome.success, outcome.reason
+        response.sim_time = _stamp(outcome.time)
         return response
 
-    def step_refusal(self, steps: int) -> str:
-        """'' if ``steps`` physics steps may be taken now; else why not."""
-        if not self.paused:
-            return "the simulation is running: pause it first (scara/pause)"
-        most = round(1.0 / self.simulation.settings.dt)  # one simulated second per call
-        if not 1 <= steps <= most:
-            return f"steps = {steps} must be from 1 to {most} (one simulated second)"
-        return ""
+    def answer(self, ticket: Ticket) -> Outcome:
+        """The outcome of a command, or a failure if the physics loop does not answer."""
+        outcome = ticket.wait(ANSWER_TIMEOUT_SEC)
+        if outcome is None:
+            snapshot = self.arm.snapshot
+            reason = f"the physics loop did not answer within {ANSWER_TIMEOUT_SEC:g} s"
+            return Outcome(ErrorCode.STOPPED, reason, snapshot.time, snapshot.position)
+        return outcome
 
     def destroy_node(self) -> None:
-        self.stop.set()
+        self.stop_physics()
         self.physics.join(timeout=5.0)
         super().destroy_node()
 
@@ -232,11 +224,13 @@ class JointSimulatorNode(Node):
 class _LiveSettings:
     """What the simulator builds from its parameters, each checked (ConfigError if bad)."""
 
-    geometry: ScaraModel
     limits: MotionLimits
     gains: ComputedTorqueGains
     settings: SimulationSettings
-    pacing: tuple[int, float]
+    steps_per_tick: int  # physics steps per joint_states message
+    wall_period: float  # wall s between messages; 0: as fast as possible
+    publish_clock: bool
+    target_factor: float  # the real-time factor asked for (0: as fast as possible)
 
     @classmethod
     def from_params(cls, values: dict) -> _LiveSettings:
@@ -246,12 +240,19 @@ class _LiveSettings:
         if problem:
             raise ConfigError(f"initial_positions: {problem}")
         return cls(
-            geometry,
             MotionLimits.from_params(values, geometry),
             ComputedTorqueGains.from_params(values),
             settings,
-            _pacing(values, settings.dt),
+            *_pacing(values, settings.dt),
+            values["publish_clock"],
+            values["real_time_factor"],
         )
+
+    def period(self, paused: bool) -> float:
+        """Wall s to the next tick; paused and unpaced, one message period (no spinning)."""
+        if paused and self.wall_period == 0.0:
+            return self.steps_per_tick * self.settings.dt
+        return self.wall_period
 
 
 def _toggled(node: Node, clock_pub: Publisher | None) -> Publisher | None:

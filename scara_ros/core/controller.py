@@ -1,0 +1,411 @@
+"""The one owner of a simulated arm: its simulation, motion reference and goals (no ROS).
+
+Other threads never touch the arm. They submit commands (thread-safe, applied in order)
+and read what the controller publishes: after every tick an immutable :class:`ArmSnapshot`,
+and for every command a :class:`Ticket` that its :class:`Outcome` completes. Only the thread
+that calls :meth:`ArmController.tick` and :meth:`ArmController.drain` (the physics loop)
+changes anything.
+
+A goal executes its plan, then settles (the plan is over but the arm is not yet within
+``goal_tolerance``, for at most ``settle_time`` s), then ends: succeeded; aborted (settle
+time over; preempted by a newer goal, a trajectory, a velocity command or a reset; the
+simulation stopped); or canceled (a cancel brakes the reference within the limits, and the
+goal is canceled once that is at rest). Every new motion starts from the current reference,
+so a preemption keeps the reference smooth. Joint vectors are (rad, rad, m, rad).
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from scara_ros.core.control import ComputedTorqueGains
+from scara_ros.core.limits import MotionLimits
+from scara_ros.core.motion import MotionSource
+from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.core.plan import Plan, PlanResult
+from scara_ros.core.planner import plan_move, planner_for
+from scara_ros.core.sample import JointSample
+from scara_ros.core.simulation import ArmSimulation, SimulationSettings
+from scara_ros.core.velocity_follower import VelocityFollower
+
+
+class Ticket:
+    """The outcome of one submitted command, once the controller has finished with it."""
+
+    def __init__(self) -> None:
+        self._done = threading.Event()
+        self._lock = threading.Lock()  # guards the callbacks against a concurrent end
+        self._callbacks: list[Callable[[Outcome], None]] = []
+        self._outcome: Outcome | None = None
+
+    @classmethod
+    def ended(cls, outcome: Outcome) -> Ticket:
+        """A ticket that has its outcome already."""
+        ticket = cls()
+        ticket._complete(outcome)
+        return ticket
+
+    def wait(self, timeout: float | None = None) -> Outcome | None:
+        """The outcome, waiting up to ``timeout`` s (None: for ever); None if not yet."""
+        return self._outcome if self._done.wait(timeout) else None
+
+    def then(self, callback: Callable[[Outcome], None]) -> None:
+        """Call ``callback(outcome)`` when the outcome comes (at once if it has come), in
+        the thread that ends the ticket: keep it short."""
+        with self._lock:
+            if not self._done.is_set():
+                self._callbacks.append(callback)
+                return
+        callback(self._outcome)
+
+    def _complete(self, outcome: Outcome) -> None:
+        with self._lock:
+            if self._done.is_set():  # the first outcome is final
+                return
+            self._outcome = outcome
+            self._done.set()
+            callbacks, self._callbacks = self._callbacks, []
+        for callback in callbacks:
+            callback(outcome)
+
+
+@dataclass(frozen=True, eq=False)
+class MoveGoal:
+    """A checked joint goal: ``target``, ``mode`` and ``scaling`` in (0, 1]."""
+
+    target: np.ndarray
+    mode: str
+    scaling: float
+
+
+@dataclass(frozen=True, eq=False)
+class Planned:
+    """A plan made from reference ``start`` by another thread; reused if that is still the
+    reference when the command is applied, else planned again from there."""
+
+    result: PlanResult
+    start: JointSample
+
+
+@dataclass(frozen=True, eq=False)
+class GoalFeedback:
+    """Progress of the active goal (``ticket``): reference and arm positions, the moving
+    joint (1-4, sequential; -1: all), and the share of the plan's time gone (0 to 1)."""
+
+    ticket: Ticket
+    desired: tuple[float, ...]
+    actual: tuple[float, ...]
+    active_joint: int
+    progress: float
+
+
+@dataclass(frozen=True, eq=False)
+class ArmSnapshot:
+    """The arm after a tick: simulated ``time`` (s), joint state and efforts (N m, N m, N,
+    N m), the motion ``reference`` (where new plans start), the limits in force, why the
+    simulation stopped ('' while it runs), and the active goal's feedback."""
+
+    time: float
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    effort: tuple[float, ...]
+    reference: JointSample
+    limits: MotionLimits
+    integrator: str
+    paused: bool
+    failure: str
+    goal: GoalFeedback | None
+
+    @property
+    def stopped(self) -> str:
+        """'' while the simulation runs; else why motion is refused until a reset."""
+        return stopped_reason(self.failure)
+
+
+def stopped_reason(failure: str) -> str:
+    """Why motion is refused after ``failure`` ('' if there is none)."""
+    return f"the simulation has stopped ({failure}); call scara/reset" if failure else ""
+
+
+@dataclass(eq=False)
+class _ActiveGoal:
+    ticket: Ticket
+    plan: Plan
+    start_time: float  # simulated s
+    canceling: bool = False
+
+
+Command = tuple[Callable[..., Outcome | None], Ticket, tuple]
+
+
+class ArmController:
+    """Owns one :class:`ArmSimulation` and its motion under ``limits``; see the module."""
+
+    def __init__(self, simulation: ArmSimulation, limits: MotionLimits) -> None:
+        self.simulation, self.limits = simulation, limits
+        self.motion = MotionSource(
+            VelocityFollower(limits, simulation.settings.dt), simulation.state[0]
+        )
+        self.paused = False
+        self.wake = threading.Event()  # set with every command: the loop need not sleep on
+        self._inbox: queue.SimpleQueue[Command] = queue.SimpleQueue()
+        self._active: _ActiveGoal | None = None
+        self._publish()
+
+    # --- commands: any thread ------------------------------------------------------------
+
+    def start_goal(self, goal: MoveGoal, planned: Planned | None = None) -> Ticket:
+        """Move to ``goal`` (preempting the active goal); the ticket ends with the goal."""
+        return self._submit(self._start_goal, goal, planned)
+
+    def cancel(self, goal: Ticket) -> Ticket:
+        """Brake the goal of ticket ``goal`` to rest; it ends canceled then."""
+        return self._submit(self._cancel, goal)
+
+    def follow_trajectory(self, planned: Planned, times: Sequence[float] | None) -> Ticket:
+        """Follow waypoints planned (with requested ``times``, s) from a recent reference."""
+        return self._submit(self._follow_trajectory, planned, times)
+
+    def command_velocity(self, velocity: Sequence[float]) -> Ticket:
+        """Follow joint velocities (per s) until they time out; preempts the active goal."""
+        return self._submit(self._command_velocity, velocity)
+
+    def reset(self) -> Ticket:
+        """Back to the initial positions at rest, time 0, running, holding them."""
+        return self._submit(self._reset)
+
+    def pause(self, paused: bool) -> Ticket:
+        """Stop (True) or resume (False) the physics; snapshots keep coming."""
+        return self._submit(self._pause, paused)
+
+    def step(self, steps: int) -> Ticket:
+        """Advance the paused arm ``steps`` physics steps (1 to one simulated second)."""
+        return self._submit(self._step, steps)
+
+    def reconfigure(
+        self, gains: ComputedTorqueGains, settings: SimulationSettings, limits: MotionLimits
+    ) -> Ticket:
+        """Use checked ``gains``, ``settings`` (the same dt) and ``limits`` from the next step."""
+        return self._submit(self._reconfigure, gains, settings, limits)
+
+    def _submit(self, apply: Callable[..., Outcome | None], *args) -> Ticket:
+        ticket = Ticket()
+        self._inbox.put((apply, ticket, args))
+        self.wake.set()
+        return ticket
+
+    # --- the physics loop ----------------------------------------------------------------
+
+    def tick(self, steps: int) -> ArmSnapshot:
+        """Apply the commands waiting, step ``steps`` times unless paused, and publish."""
+        self._apply_commands()
+        if not self.paused:
+            self._guarded(self._advance, steps)
+        self._publish()
+        return self.snapshot
+
+    def drain(self) -> ArmSnapshot:
+        """Apply the commands waiting, without stepping, and publish."""
+        if self._apply_commands():
+            self._publish()
+        return self.snapshot
+
+    def _apply_commands(self) -> bool:
+        applied = False
+        while True:
+            try:
+                apply, ticket, args = self._inbox.get_nowait()
+            except queue.Empty:
+                return applied
+            outcome = self._guarded(apply, ticket, *args)
+            if outcome is not None:
+                self._guarded(ticket._complete, outcome)
+            applied = True
+
+    def _guarded(self, apply: Callable[..., Outcome | None], *args) -> Outcome | None:
+        """``apply(*args)``; an exception stops the simulation (a fault, reported)."""
+        try:
+            return apply(*args)
+        except Exception as error:
+            simulation = self.simulation
+            simulation.failure = simulation.failure or (
+                f"fault at t = {simulation.time:.3f} s: {type(error).__name__}: {error}"
+            )
+            self._update_goal()
+            return self._outcome(ErrorCode.STOPPED, stopped_reason(simulation.failure))
+
+    def _advance(self, steps: int) -> None:
+        motion = self.motion
+        reference = motion if motion.active else None
+        self.simulation.advance(steps, reference)
+        if reference is not None:
+            motion.observe(self.simulation.state[0])
+        self._update_goal()
+
+    def _publish(self) -> None:
+        simulation = self.simulation
+        q, qd, effort = simulation.state
+        self.snapshot = ArmSnapshot(
+            simulation.time,
+            tuple(q),
+            tuple(qd),
+            tuple(effort),
+            self.motion.current(),
+            self.limits,
+            simulation.settings.integrator,
+            self.paused,
+            simulation.failure,
+            self._feedback(q),
+        )
+
+    def _feedback(self, q: Sequence[float]) -> GoalFeedback | None:
+        active = self._active
+        if active is None:
+            return None
+        plan, elapsed = active.plan, self.simulation.time - active.start_time
+        return GoalFeedback(
+            active.ticket,
+            tuple(self.motion.current().position.tolist()),
+            tuple(q),
+            plan.active_joint(elapsed),
+            min(elapsed / plan.duration, 1.0) if plan.duration > 0 else 1.0,
+        )
+
+    # --- the goal state machine ----------------------------------------------------------
+
+    def _update_goal(self) -> None:
+        """End the active goal if it has succeeded, failed or come to rest canceled."""
+        active = self._active
+        if active is None:
+            return
+        if self.simulation.failure:
+            self._end_goal(ErrorCode.STOPPED, stopped_reason(self.simulation.failure))
+        elif active.canceling:
+            if self.motion.at_rest:
+                self._end_goal(ErrorCode.CANCELED, "canceled: the arm is at rest")
+        else:
+            self._judge(active)
+
+    def _judge(self, active: _ActiveGoal) -> None:
+        """Success once the plan is over and the arm within tolerance; failure when the
+        settle time is over too."""
+        plan, limits = active.plan, self.limits
+        elapsed = self.simulation.time - active.start_time
+        if elapsed < plan.duration:
+            return
+        offset = float(np.max(np.abs(np.array(self.simulation.state[0]) - plan.final)))
+        if offset <= limits.goal_tolerance:
+            self._end_goal(ErrorCode.SUCCESSFUL, "reached the target")
+        elif elapsed >= plan.duration + limits.settle_time:
+            self._end_goal(
+                ErrorCode.GOAL_TOLERANCE_VIOLATED,
+                f"final position off by {offset:.3g} beyond the goal tolerance"
+                f" {limits.goal_tolerance} after motion.settle_time {limits.settle_time:g} s",
+            )
+
+    def _end_goal(self, code: ErrorCode, reason: str) -> None:
+        active, self._active = self._active, None
+        active.ticket._complete(self._outcome(code, reason, self.motion.max_error))
+
+    def _preempt(self, by: str) -> None:
+        if self._active is not None:
+            self._end_goal(ErrorCode.PREEMPTED, f"preempted by {by}")
+
+    def _outcome(self, code: ErrorCode, reason: str, error: float = 0.0, late=()) -> Outcome:
+        position = tuple(self.simulation.state[0])
+        return Outcome(code, reason, self.simulation.time, position, error, late)
+
+    def _refusal(self) -> Outcome | None:
+        """The outcome of any motion command while the simulation is stopped."""
+        reason = stopped_reason(self.simulation.failure)
+        return self._outcome(ErrorCode.STOPPED, reason) if reason else None
+
+    # --- what each command does (the physics loop) ---------------------------------------
+
+    def _start_goal(self, ticket: Ticket, goal: MoveGoal, planned: Planned | None):
+        refusal = self._refusal()
+        if refusal:
+            return refusal
+        current = self.motion.current()
+        if planned is not None and planned.start is current:
+            result = planned.result
+        else:
+            result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
+        if not result.success:
+            return self._outcome(ErrorCode.INVALID_GOAL, f"could not be planned: {result.reason}")
+        self._preempt("a newer goal")
+        self.motion.follow_plan(result.plan, self.simulation.time)
+        self._active = _ActiveGoal(ticket, result.plan, self.simulation.time)
+        self._update_goal()  # a zero-length plan to where the arm is succeeds at once
+        return None  # the ticket ends with the goal
+
+    def _cancel(self, ticket: Ticket, goal: Ticket) -> Outcome:
+        active = self._active
+        if active is None or active.ticket is not goal:
+            return self._outcome(ErrorCode.REFUSED, "the goal is not active")
+        if not active.canceling:
+            active.canceling = True
+            self.motion.brake()
+            self._update_goal()
+        return self._outcome(ErrorCode.SUCCESSFUL, "canceling")
+
+    def _follow_trajectory(
+        self, ticket: Ticket, planned: Planned, times: Sequence[float] | None
+    ) -> Outcome:
+        refusal = self._refusal()
+        if refusal:
+            return refusal
+        current, result = self.motion.current(), planned.result
+        if planned.start is not current:
+            result = planner_for(self.limits).restart(result.plan, current, times)
+        if not result.success:
+            return self._outcome(ErrorCode.INVALID_GOAL, result.reason)
+        self._preempt("a joint_trajectory")
+        self.motion.follow_plan(result.plan, self.simulation.time)
+        return self._outcome(ErrorCode.SUCCESSFUL, "", late=result.late)
+
+    def _command_velocity(self, ticket: Ticket, velocity: Sequence[float]) -> Outcome:
+        refusal = self._refusal()
+        if refusal:
+            return refusal
+        self._preempt("a joint velocity command")
+        problem = self.motion.follow_velocity(velocity)
+        return self._outcome(ErrorCode.REFUSED if problem else ErrorCode.SUCCESSFUL, problem)
+
+    def _reset(self, ticket: Ticket) -> Outcome:
+        self.simulation.reset()
+        self._preempt("a reset")
+        self.motion.hold(self.simulation.state[0])
+        return self._outcome(ErrorCode.SUCCESSFUL, "reset to the initial state")
+
+    def _pause(self, ticket: Ticket, paused: bool) -> Outcome:
+        self.paused = paused
+        return self._outcome(ErrorCode.SUCCESSFUL, "paused" if paused else "running")
+
+    def _step(self, ticket: Ticket, steps: int) -> Outcome:
+        most = round(1.0 / self.simulation.settings.dt)  # one simulated second per call
+        if not self.paused:
+            reason = "the simulation is running: pause it first (scara/pause)"
+        elif not 1 <= steps <= most:
+            reason = f"steps = {steps} must be from 1 to {most} (one simulated second)"
+        else:
+            self._advance(steps)
+            reason = self.simulation.failure
+        return self._outcome(ErrorCode.REFUSED if reason else ErrorCode.SUCCESSFUL, reason)
+
+    def _reconfigure(
+        self,
+        ticket: Ticket,
+        gains: ComputedTorqueGains,
+        settings: SimulationSettings,
+        limits: MotionLimits,
+    ) -> Outcome:
+        self.simulation.reconfigure(gains, settings)
+        self.limits = limits
+        self.motion.set_follower(VelocityFollower(limits, settings.dt))
+        return self._outcome(ErrorCode.SUCCESSFUL, "")

@@ -1,0 +1,394 @@
+"""Jerk-limited joint motion plans of the AdeptThree through ruckig (no ROS imports).
+
+Joint vectors are (q1, q2, d3, q4) in (rad, rad, m, rad); their rates are per s, s^2 and s^3.
+Plan time t (s) is 0 at the current state. A plan is a chain of ruckig trajectories
+(:class:`Segment`): it starts exactly at the current state, which may be moving, ends at rest,
+and keeps every joint within its position, velocity, acceleration and jerk limits (ruckig's
+jerk is piecewise constant; a velocity above a scaled limit at t = 0 is braked down first).
+
+- ``simultaneous``: one time-synchronised segment; all joints start at t = 0 and arrive
+  together at the plan's duration.
+- ``sequential``: joint 1 moves while the others rest, then joint 2, 3 and 4; a joint already
+  within ``goal_tolerance`` of its target is skipped (it ends where it is); each moving
+  joint takes its own time-optimal move. If the arm is moving, a first segment brakes every
+  joint to rest as fast as its limits allow (active joint -1), then the sequence starts
+  from where the arm stopped.
+- waypoints: segment k runs from waypoint k-1 to waypoint k, through which the arm passes at
+  rest; a requested time from start stretches the segment to arrive then (ruckig's
+  ``minimum_duration``), or, if the limits need longer, the waypoint is reported late.
+
+Each segment brings its joints to within ruckig's precision (1e-8 rad or m, 1e-8 per s) of
+its goal, so a goal on a limit may be passed by that much; the next segment starts exactly
+at the goal. A plan from a moving state that cannot stop inside the joint limits is
+refused. A current position outside a limit (an overshoot of the simulated arm, say) is
+accepted: the plan goes no further out than it starts, and the target must be inside. The
+segments are chained here: ruckig's own waypoint input is never used (the community build
+sends such requests to a remote server).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import ruckig
+
+from scara_ros.core.limits import MotionLimits, scaling_error
+from scara_ros.core.model import ScaraModel, joint_error, joint_errors, joint_vector_error
+from scara_ros.core.plan import ALL_JOINTS, LateWaypoint, Plan, PlanResult, Segment
+from scara_ros.core.ruckig_calls import (
+    DOFS,
+    RUCKIG_PRECISION,
+    RefusedError,
+    RuckigState,
+    checked_state,
+    float_array,
+    is_moving,
+    joint_list,
+    rest_state,
+    ruckig_call,
+    ruckig_input,
+    set_current,
+    velocity_input,
+)
+from scara_ros.core.sample import JointSample
+
+MODES = ("simultaneous", "sequential")
+_LATE_SLACK = 1e-9  # s: an arrival this close after its requested time is on time (rounding)
+
+
+def _position_list(model: ScaraModel, name: str, value: Any) -> list[float]:
+    """``value`` as 4 floats within the joint limits; raise RefusedError otherwise."""
+    position = joint_list(name, value)
+    if not _within(model, position):
+        error = joint_vector_error(model, position)
+        raise RefusedError(f"{name} outside the joint limits: {error}")
+    return position
+
+
+def _within(model: ScaraModel, position: Sequence[float]) -> bool:
+    """True if every joint value is within its limits (a loop: twice as fast as all())."""
+    for value, (lower, upper) in zip(position, model.bounds, strict=True):
+        if not lower <= value <= upper:
+            return False
+    return True
+
+
+def _checked_waypoints(model: ScaraModel, waypoints: Any) -> list[list[float]]:
+    """(M >= 1, 4) waypoints within the joint limits as lists; raise RefusedError otherwise."""
+    array = float_array("waypoints", waypoints)
+    if array.ndim != 2 or array.shape[1] != DOFS or len(array) == 0:
+        raise RefusedError(f"waypoints have shape {array.shape}, expected (M, 4) with M >= 1")
+    for index, error in enumerate(joint_errors(model, array)):
+        if error:
+            raise RefusedError(f"waypoint {index}: {error}")
+    return array.tolist()
+
+
+def _checked_times(times: Any, count: int, max_duration: float) -> list[float] | None:
+    """Requested times from start (s), finite, in [0, max_duration] and increasing; raise
+    RefusedError if not."""
+    if times is None:
+        return None
+    array = float_array("times_from_start", times)
+    if array.shape != (count,):
+        raise RefusedError(f"times_from_start has shape {array.shape}, expected ({count},)")
+    values = array.tolist()
+    if not all(math.isfinite(t) and t >= 0.0 for t in values):
+        raise RefusedError(f"times_from_start {values} s must be finite and >= 0")
+    if values[-1] > max_duration:
+        raise RefusedError(
+            f"times_from_start [{count - 1}] = {values[-1]:g} s is beyond"
+            f" motion.max_duration = {max_duration:g} s"
+        )
+    for index in range(1, count):
+        if not values[index] > values[index - 1]:
+            raise RefusedError(
+                f"times_from_start must increase: [{index}] = {values[index]} s is not after"
+                f" [{index - 1}] = {values[index - 1]} s"
+            )
+    return values
+
+
+def _late_waypoints(
+    segments: Sequence[Segment], times: Sequence[float] | None
+) -> tuple[LateWaypoint, ...]:
+    """The waypoints that ``segments`` reach after their requested ``times`` (s)."""
+    if times is None:
+        return ()
+    return tuple(
+        LateWaypoint(index, requested, segment.end_time)
+        for index, (segment, requested) in enumerate(zip(segments, times, strict=True))
+        if segment.end_time > requested + _LATE_SLACK
+    )
+
+
+def _limit_overrun(
+    model: ScaraModel, trajectory: ruckig.Trajectory, start: Sequence[float]
+) -> str:
+    """'' if no joint of ``trajectory`` goes beyond its limits (or, where its ``start`` is
+    already outside, beyond its start); else the furthest value of each joint that does."""
+    messages = []
+    for joint, (extrema, (lower, upper)) in enumerate(
+        zip(trajectory.position_extrema, model.bounds, strict=True)
+    ):
+        if extrema.min < lower or extrema.max > upper:  # rare: check in detail
+            messages.append(_overrun(model, joint, extrema, start[joint]))
+    return "; ".join(message for message in messages if message)
+
+
+def _overrun(model: ScaraModel, joint: int, extrema: Any, start: float) -> str:
+    """'' if a joint's position ``extrema`` from ``start`` go no further out than the limits
+    or than the start; else the limit that the furthest value passes."""
+    lower, upper = model.bounds[joint]
+    if extrema.min < min(lower, start) - RUCKIG_PRECISION:
+        return joint_error(model, joint, extrema.min)
+    if extrema.max > max(upper, start) + RUCKIG_PRECISION:
+        return joint_error(model, joint, extrema.max)
+    return ""
+
+
+class Planner:
+    """Plans under one set of limits, reusing its ruckig objects; use one per thread.
+
+    Each plan owns new ruckig trajectories, so the next call does not change it.
+    """
+
+    def __init__(self, limits: MotionLimits) -> None:
+        self.limits = limits
+        self._ruckig = ruckig.Ruckig(DOFS)
+        self._max_velocity = limits.max_velocity.tolist()
+        self._move_input = ruckig_input(
+            limits, ruckig.ControlInterface.Position, ruckig.Synchronization.Time
+        )
+        self._stop_input = velocity_input(limits)
+
+    def move(
+        self,
+        current: JointSample,
+        target: Any,
+        mode: str = "simultaneous",
+        velocity_scaling: float = 1.0,
+    ) -> PlanResult:
+        """Plan from ``current`` to rest at ``target`` (rad, rad, m, rad); see the module."""
+        try:
+            start = self._start(current, velocity_scaling)
+            goal = _position_list(self.limits.model, "target", target)
+            if mode not in MODES:
+                raise RefusedError(f"unknown mode {mode!r}, expected one of {', '.join(MODES)}")
+            if mode == "sequential":
+                segments = self._sequential(start, goal)
+            else:
+                segments = [self._reach(start, goal, 0.0)]
+            self._check_duration(segments[-1].end_time)
+        except RefusedError as refusal:
+            return PlanResult(False, str(refusal), None)
+        return PlanResult(True, "", Plan(tuple(segments)))
+
+    def waypoints(
+        self,
+        current: JointSample,
+        waypoints: Any,
+        times_from_start: Any = None,
+        velocity_scaling: float = 1.0,
+    ) -> PlanResult:
+        """Plan from ``current`` through (M, 4) waypoints, at rest at each, optionally timed.
+
+        ``times_from_start`` (M,) (s, increasing): where the limits allow, waypoint k is
+        reached exactly then; where not, as soon as they allow, and it is listed as late.
+        """
+        try:
+            start = self._start(current, velocity_scaling)
+            goals = _checked_waypoints(self.limits.model, waypoints)
+            times = _checked_times(times_from_start, len(goals), self.limits.max_duration)
+            segments = self._through(start, goals, times)
+            self._check_duration(segments[-1].end_time)
+        except RefusedError as refusal:
+            return PlanResult(False, str(refusal), None)
+        return PlanResult(True, "", Plan(tuple(segments)), _late_waypoints(segments, times))
+
+    def restart(
+        self,
+        plan: Plan,
+        current: JointSample,
+        times_from_start: Sequence[float] | None = None,
+        velocity_scaling: float = 1.0,
+    ) -> PlanResult:
+        """The waypoint ``plan`` (of :meth:`waypoints`, same arguments) as if planned from
+        ``current`` instead: its first segment planned anew, and each later one shifted in
+        time where that is exact, planned anew where not, until the timing is as before.
+
+        A late segment lasts as long as its limits need wherever it starts, so a shift keeps
+        it exact; a plan whose points are all late or all on time costs one or two ruckig
+        calculations, however many waypoints it has.
+        """
+        times = times_from_start
+        try:
+            start = self._start(current, velocity_scaling)
+            first = plan.segments[0].final.tolist()
+            segments = [self._reach(start, first, 0.0, None if times is None else times[0])]
+            for index, stale in enumerate(plan.segments[1:], start=1):
+                clock = segments[-1].end_time
+                if abs(clock - stale.start_time) <= _LATE_SLACK:  # in step again
+                    segments += plan.segments[index:]
+                    break
+                requested = None if times is None else times[index]
+                previous = plan.segments[index - 1].final.tolist()
+                segments.append(self._retimed(stale, previous, clock, requested))
+            self._check_duration(segments[-1].end_time)
+        except RefusedError as refusal:
+            return PlanResult(False, str(refusal), None)
+        return PlanResult(True, "", Plan(tuple(segments)), _late_waypoints(segments, times))
+
+    def _retimed(
+        self, stale: Segment, previous: list[float], clock: float, requested: float | None
+    ) -> Segment:
+        """Waypoint segment ``stale`` (from rest at ``previous``) started at plan time
+        ``clock`` (s) instead, to arrive at ``requested`` (s) if it can."""
+        lasts_as_needed = requested is None or stale.end_time > requested + _LATE_SLACK
+        if lasts_as_needed and (requested is None or requested - clock <= stale.duration):
+            return stale._replace(start_time=clock)
+        minimum = max(requested - clock, 0.0)
+        return self._reach(rest_state(previous), stale.final.tolist(), clock, minimum)
+
+    def _start(self, current: JointSample, velocity_scaling: float) -> RuckigState:
+        """The checked current state; sets the scaled speed limits for this plan."""
+        reason = scaling_error(velocity_scaling)
+        if reason:
+            raise RefusedError(reason)
+        self._move_input.max_velocity = [velocity_scaling * v for v in self._max_velocity]
+        return checked_state("current ", current)
+
+    def _sequential(self, start: RuckigState, goal: list[float]) -> list[Segment]:
+        """Brake to rest if moving, then move each joint not within tolerance, 1 to 4.
+
+        One unsynchronised ruckig calculation gives every joint its time-optimal move from
+        rest; segment k replays joint k's profile while the others rest.
+        """
+        segments = [self._stop(start)] if is_moving(start) else []
+        position = segments[0].final.tolist() if segments else list(start.position)
+        tolerance = self.limits.goal_tolerance
+        movers = [joint for joint in range(DOFS) if abs(goal[joint] - position[joint]) > tolerance]
+        if not movers:
+            return segments or [self._stop(start)]
+        targets = [goal[j] if j in movers else position[j] for j in range(DOFS)]
+        trajectory = self._move(rest_state(position), targets, ruckig.Synchronization.No)
+        durations = trajectory.independent_min_durations
+        clock = segments[0].duration if segments else 0.0
+        final = np.array(position)
+        for joint in movers:
+            final = final.copy()
+            final[joint] = targets[joint]
+            segments.append(Segment(clock, durations[joint], joint + 1, final, trajectory))
+            clock += durations[joint]
+        return segments
+
+    def _through(
+        self, start: RuckigState, goals: list[list[float]], times: list[float] | None
+    ) -> list[Segment]:
+        """Segments from ``start`` through each goal at rest, each at its time if it can."""
+        segments, clock = [], 0.0
+        for index, goal in enumerate(goals):
+            minimum = None if times is None else max(times[index] - clock, 0.0)
+            segment = self._reach(start, goal, clock, minimum)
+            clock = segment.end_time
+            segments.append(segment)
+            start = rest_state(goal)
+        return segments
+
+    def _reach(
+        self,
+        start: RuckigState,
+        goal: list[float],
+        start_time: float,
+        minimum_duration: float | None = None,
+    ) -> Segment:
+        """Time-synchronised segment from ``start`` to rest at ``goal``, at least as long as
+        ``minimum_duration`` (s) if given."""
+        trajectory = self._move(start, goal, ruckig.Synchronization.Time, minimum_duration)
+        return Segment(start_time, trajectory.duration, ALL_JOINTS, np.array(goal), trajectory)
+
+    def _move(
+        self,
+        start: RuckigState,
+        goal: list[float],
+        synchronization: ruckig.Synchronization,
+        minimum_duration: float | None = None,
+    ) -> ruckig.Trajectory:
+        """Ruckig trajectory from ``start`` to rest at ``goal`` (see :meth:`_calculate`)."""
+        params = self._move_input
+        set_current(params, start)
+        params.target_position = goal
+        params.synchronization = synchronization
+        params.minimum_duration = minimum_duration
+        return self._calculate(params, start.position)
+
+    def _stop(self, start: RuckigState) -> Segment:
+        """Segment at t = 0 that brings every joint to rest as fast as its limits allow."""
+        set_current(self._stop_input, start)
+        trajectory = self._calculate(self._stop_input, start.position)
+        final = np.array(trajectory.at_time(trajectory.duration)[0])
+        return Segment(0.0, trajectory.duration, ALL_JOINTS, final, trajectory)
+
+    def _calculate(
+        self, params: ruckig.InputParameter, start: Sequence[float]
+    ) -> ruckig.Trajectory:
+        """A new ruckig trajectory for ``params``, within the joint limits and
+        ``max_duration``, or RefusedError."""
+        trajectory = ruckig.Trajectory(DOFS)
+        ruckig_call(params, lambda: self._ruckig.calculate(params, trajectory))
+        overrun = _limit_overrun(self.limits.model, trajectory, start)
+        if overrun:
+            raise RefusedError(f"the arm is moving too fast to stop within its limits: {overrun}")
+        self._check_duration(trajectory.duration)
+        return trajectory
+
+    def _check_duration(self, duration: float) -> None:
+        """Raise RefusedError if a motion of ``duration`` (s) is longer than allowed."""
+        if duration > self.limits.max_duration:
+            raise RefusedError(
+                f"the motion takes {duration:.6g} s, longer than motion.max_duration ="
+                f" {self.limits.max_duration:g} s"
+            )
+
+
+class _ThreadPlanner(threading.local):
+    """The Planner of each thread (ruckig objects must not be shared between threads)."""
+
+    planner: Planner | None = None
+
+
+_THREAD = _ThreadPlanner()
+
+
+def planner_for(limits: MotionLimits) -> Planner:
+    """This thread's Planner for ``limits`` (made anew when the limits object changes)."""
+    planner = _THREAD.planner
+    if planner is None or planner.limits is not limits:
+        planner = _THREAD.planner = Planner(limits)
+    return planner
+
+
+def plan_move(
+    limits: MotionLimits,
+    current: JointSample,
+    target: Any,
+    mode: str = "simultaneous",
+    velocity_scaling: float = 1.0,
+) -> PlanResult:
+    """Plan from ``current`` to rest at ``target`` (rad, rad, m, rad); see the module."""
+    return planner_for(limits).move(current, target, mode, velocity_scaling)
+
+
+def plan_waypoints(
+    limits: MotionLimits,
+    current: JointSample,
+    waypoints: Any,
+    times_from_start: Any = None,
+    velocity_scaling: float = 1.0,
+) -> PlanResult:
+    """Plan from ``current`` through (M, 4) waypoints; see :meth:`Planner.waypoints`."""
+    return planner_for(limits).waypoints(current, waypoints, times_from_start, velocity_scaling)
