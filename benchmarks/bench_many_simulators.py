@@ -20,17 +20,15 @@ from pathlib import Path
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 
 from scara_ros.client import spin_for
-from scara_ros.dds import isolate_dds
+from scara_ros.dds import LATCHED, isolate_dds
 
 SIMULATOR = str(Path(sys.executable).parent / "scara_joint_simulator")
 COUNTS = (1, 8, 16, 32)
 RATE_HZ, WINDOW_SEC = 100.0, 10.0
 TICKS_PER_SEC = os.sysconf("SC_CLK_TCK")
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def cpu_seconds(pid: int) -> float:

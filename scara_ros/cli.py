@@ -29,14 +29,20 @@ from sensor_msgs.msg import JointState
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
 from scara_ros.client import POLL_SEC, call_service, spin_until_done
-from scara_ros.core.kinematics import forward
-from scara_ros.core.model import JOINT_NAMES, ScaraModel, joint_vector_error, load_model
+from scara_ros.core.kinematics import ELBOWS, IK_METHODS, forward
+from scara_ros.core.model import (
+    JOINT_NAMES,
+    JOINT_UNITS,
+    ScaraModel,
+    joint_vector_error,
+    load_model,
+)
+from scara_ros.core.planner import MODES
 from scara_ros.dds import use_scara_profile
 from scara_ros.nodes.params import RCLError
 from scara_ros.processes import start_nodes, stop_nodes
 
 OK, FAILED, USAGE, NO_NODE, INTERRUPTED = 0, 1, 2, 3, 130
-UNITS = ("rad", "rad", "m", "rad")
 DEFAULT_TIMEOUT_SEC = 3.0
 STOP_TIMEOUT_SEC = 10.0  # bringup: how long children get to exit after SIGINT
 SILENCE_SEC = 2.0  # move: no feedback for this long means the action server is gone
@@ -130,7 +136,7 @@ def signal_flag(*signums: int) -> Iterator[list[bool]]:
 def joint_lines(positions: Sequence[float]) -> str:
     """One line per joint, with units (and degrees for the revolute joints)."""
     lines = []
-    for name, unit, value in zip(JOINT_NAMES, UNITS, positions, strict=True):
+    for name, unit, value in zip(JOINT_NAMES, JOINT_UNITS, positions, strict=True):
         degrees = f"  ({math.degrees(value):9.3f} deg)" if unit == "rad" else ""
         lines.append(f"  {name}  {value:10.6f} {unit}{degrees}")
     return "\n".join(lines)
@@ -341,7 +347,7 @@ def state_data(message: JointState, model: ScaraModel) -> dict[str, Any]:
 
 def state_table(data: dict[str, Any]) -> str:
     lines = [f"{'joint':8} {'position':>20} {'velocity':>20} {'effort':>16}"]
-    columns = zip(data["joint_names"], UNITS, data["position"], strict=False)
+    columns = zip(data["joint_names"], JOINT_UNITS, data["position"], strict=False)
     for i, (name, unit, position) in enumerate(columns):
         speed = data["velocity"][i] if i < len(data["velocity"]) else math.nan
         effort = data["effort"][i] if i < len(data["effort"]) else math.nan
@@ -471,7 +477,7 @@ def add_talking(sub: Any, name: str, help_text: str, run: Callable) -> argparse.
 
 
 def add_joints(parser: argparse.ArgumentParser) -> None:
-    for name, unit in zip(("Q1", "Q2", "D3", "Q4"), UNITS, strict=True):
+    for name, unit in zip(("Q1", "Q2", "D3", "Q4"), JOINT_UNITS, strict=True):
         parser.add_argument(name.lower(), type=float, metavar=name, help=unit)
 
 
@@ -483,7 +489,7 @@ def add_pose_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--yaw", type=float, default=0.0, metavar="R", help="tool yaw, rad")
     parser.add_argument(
         "--elbow",
-        choices=("right", "left"),
+        choices=[elbow for elbow in ELBOWS if elbow],
         default="",
         help="right: q2 > 0, left: q2 < 0 (default: the branch nearest the current joints)",
     )
@@ -494,7 +500,7 @@ def add_ik(sub: Any) -> None:
     for axis in ("x", "y", "z"):
         parser.add_argument(axis, type=float, metavar=axis.upper(), help=f"tool {axis}, m")
     add_pose_options(parser)
-    parser.add_argument("--method", choices=("geometric", "algebraic"), default="geometric")
+    parser.add_argument("--method", choices=IK_METHODS, default=IK_METHODS[0])
 
 
 def add_move(sub: Any) -> None:
@@ -505,7 +511,7 @@ def add_move(sub: Any) -> None:
     )
     target.add_argument("--pose", type=float, nargs=3, metavar=("X", "Y", "Z"), help="m")
     add_pose_options(parser)
-    parser.add_argument("--mode", choices=("simultaneous", "sequential"), default="simultaneous")
+    parser.add_argument("--mode", choices=MODES, default=MODES[0])
     parser.add_argument(
         "--scaling", type=scaling, default=1.0, metavar="S", help="velocity scaling in (0, 1]"
     )

@@ -7,7 +7,12 @@ import os
 import tempfile
 from pathlib import Path
 
+from rclpy.qos import DurabilityPolicy, QoSProfile
+
 from scara_ros.core.params import config_path
+
+# the last message kept for late subscribers (status topics)
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 PROFILES_FILE_VAR = "FASTRTPS_DEFAULT_PROFILES_FILE"
 # Fast DDS maps domain ids 0..232 to UDP ports; 0 is the common default, so runs avoid it.

@@ -36,7 +36,7 @@ from sensor_msgs.msg import JointState
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveIK
 from scara_ros.client import call_service, spin_for, spin_until_done
-from scara_ros.dds import isolate_dds
+from scara_ros.dds import LATCHED, isolate_dds
 from scara_ros.processes import start_nodes, stop_nodes
 from scara_ros.recording import McapRecorder
 
@@ -49,9 +49,8 @@ LINE_SPEED = 0.1  # m/s, top speed of the Cartesian line
 LINE_GAIN = 3.0  # 1/s, proportional gain of the Cartesian line on the pose error
 LINE_PERIOD_SEC = 0.02  # between Cartesian velocity commands
 LINE_TOLERANCE = 0.1e-3  # m and rad: the line has arrived
-REST_SPEED = 0.01  # rad/s and m/s: every joint slower than this is at rest
+SETTLED_SPEED = 0.01  # rad/s and m/s: a measured arm with every joint slower has settled
 PATH_TOLERANCE = 2e-3  # m: largest allowed distance from the straight line
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 ROSOUT = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL)  # + start-up logs
 RECORDED_TOPICS = {
     "/joint_states": (JointState, 100),
@@ -186,8 +185,8 @@ class Trace:
         return bool(self.positions) and self.last_pose is not None
 
     def at_rest(self) -> bool:
-        """Whether every joint of the latest joint state is slower than ``REST_SPEED``."""
-        return float(np.abs(self.velocities[-1]).max()) < REST_SPEED
+        """Whether every joint of the latest joint state is slower than ``SETTLED_SPEED``."""
+        return float(np.abs(self.velocities[-1]).max()) < SETTLED_SPEED
 
     def pose(self) -> Pose:
         """The latest tool pose."""

@@ -126,9 +126,9 @@ def jacobian_node() -> Iterator[NodeProcess]:
     yield from start_node("scara_jacobian")
 
 
-def start_node(entry_point: str, *args: str) -> Iterator[NodeProcess]:
+def start_node(entry_point: str, *args: str, prefix: Sequence[str] = ()) -> Iterator[NodeProcess]:
     """Generator body for node fixtures: start, hand over, then stop and check a clean exit."""
-    node = NodeProcess(entry_point, *args)
+    node = NodeProcess(entry_point, *args, prefix=prefix)
     yield node
     status, output = node.stop()
     assert status == 0, f"{entry_point} exited with {status}:\n{output}"

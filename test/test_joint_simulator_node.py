@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from conftest import BIN, start_node
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from scara_interfaces.srv import Step
 from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.params import config_path, load_params_file
+from scara_ros.dds import LATCHED
 
 SETTINGS = load_params_file(config_path("simulator.yaml"))
 INITIAL, DT = SETTINGS["initial_positions"], SETTINGS["dt"]
@@ -107,9 +107,8 @@ def test_step_advances_the_paused_arm_by_whole_steps(ros_client, states):
 
 def test_status_reports_time_and_real_time_factor_each_second(ros_client):
     received = []
-    qos = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     ros_client.node.create_subscription(
-        DiagnosticStatus, "/scara/simulator_status", received.append, qos
+        DiagnosticStatus, "/scara/simulator_status", received.append, LATCHED
     )
     assert ros_client.spin_until(lambda: len(received) >= 3, timeout=5)
     assert received[-1].level == DiagnosticStatus.OK

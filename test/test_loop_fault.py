@@ -1,4 +1,4 @@
-"""A fault inside the physics loop, injected into a simulator running in this process.
+"""A fault inside the physics loop, injected into a simulator process.
 
 It must not pass silently: the status turns to ERROR with the reason, the running goal is
 aborted with it, motion is refused until a reset, and /joint_states keeps coming with the
@@ -7,48 +7,35 @@ last finite state.
 
 from __future__ import annotations
 
-import threading
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 from arm import Arm
+from conftest import NodeProcess, start_node
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from scara_interfaces.action import MoveJoints
-from scara_ros.nodes.joint_simulator import PARAMS_FILES, JointSimulatorNode, executor
-from scara_ros.nodes.params import with_default_params
+from scara_ros.dds import LATCHED
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-class InjectedFaultError(RuntimeError):
-    """What the test makes the arm's loop raise."""
+TRIGGER = Path(tempfile.mkdtemp()) / "inject"
 
 
 @pytest.fixture(scope="module")
-def node():
-    rclpy.init(args=with_default_params(["scara_joint_simulator"], PARAMS_FILES))
-    simulator = JointSimulatorNode()
-    spinning = executor()
-    spinning.add_node(simulator)
-    spinner = threading.Thread(target=spinning.spin, daemon=True)
-    spinner.start()
-    yield simulator
-    spinning.shutdown()
-    simulator.destroy_node()
-    rclpy.try_shutdown()
-    spinner.join(timeout=5.0)
+def node() -> Iterator[NodeProcess]:
+    """The simulator in a process of its own that injects a fault when TRIGGER exists."""
+    script = Path(__file__).with_name("faulty_simulator.py")
+    os.environ["SCARA_FAULT_TRIGGER"] = str(TRIGGER)
+    yield from start_node(str(script), prefix=[sys.executable])
 
 
-def inject_fault(simulator: JointSimulatorNode) -> None:
-    """Make the next step raise, as a failing reference would."""
-
-    def fail(*_):
-        raise InjectedFaultError("injected by the test")
-
-    simulator.arm.simulation.loop.command = fail
+def inject_fault(node: NodeProcess) -> None:
+    """Make the simulator's next step raise, as a failing reference would."""
+    TRIGGER.touch()
 
 
 def test_a_fault_aborts_the_goal_reports_and_holds_until_reset(ros_client, node):

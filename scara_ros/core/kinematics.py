@@ -434,7 +434,7 @@ def _solve(
     if target.seed is not None:
         q1, q2, d3, q4 = target.seed  # a sum is finite only if its terms are: one test
         usable = usable & ops.isfinite(q1 + q2 + d3 + q4)
-    sides = (elbow,) if elbow else ("right", "left")
+    sides = (elbow,) if elbow else ELBOWS[:2]
     branches = {side: _branch(ops, model, target, side, method) for side in sides}
     valid = {side: usable & columns_within_limits(model, b) for side, b in branches.items()}
     if elbow:

@@ -170,7 +170,7 @@ class Planner:
         self,
         current: JointSample,
         target: Any,
-        mode: str = "simultaneous",
+        mode: str = MODES[0],
         velocity_scaling: float = 1.0,
     ) -> PlanResult:
         """Plan from ``current`` to rest at ``target`` (rad, rad, m, rad); see the module."""
@@ -376,7 +376,7 @@ def plan_move(
     limits: MotionLimits,
     current: JointSample,
     target: Any,
-    mode: str = "simultaneous",
+    mode: str = MODES[0],
     velocity_scaling: float = 1.0,
 ) -> PlanResult:
     """Plan from ``current`` to rest at ``target`` (rad, rad, m, rad); see the module."""

@@ -22,7 +22,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
@@ -37,6 +36,7 @@ from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.pacing import Pacer, RealTimeMeter
 from scara_ros.core.params import ConfigError, ParamSpec
 from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
+from scara_ros.dds import LATCHED
 from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.motion_server import MotionServer
 from scara_ros.nodes.params import apply_live, declare, run
@@ -64,7 +64,6 @@ SIMULATOR_PARAMS = (
     + MOTION_PARAMS
 )
 PARAMS_FILES = ("arm.yaml", "dynamics.yaml", "simulator.yaml", "motion.yaml")
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 SLIP_FRACTION = 0.9  # an achieved real-time factor below this share of the target: behind
 ANSWER_TIMEOUT_SEC = 5.0  # wall s a service waits for the physics loop to apply its command
 
