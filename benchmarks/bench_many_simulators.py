@@ -1,15 +1,18 @@
 """Many single-arm simulator processes on one machine, each at 100 Hz, and one idle arm's cost.
 
 For 1, 8, 16 and 32 ``scara_joint_simulator`` processes (namespaces /arm0, /arm1, ...), all
-holding still: the /joint_states rate each arm keeps at a subscriber in this process, the
-real-time factor each reports on its status, and the CPU seconds each spends per simulated
-second (from /proc). Target (issue 10): at 32 arms every arm keeps 90 % of its rate or
-reports a real-time factor below 1 that accounts for the gap; none collapses. The cost of
+holding still: the /joint_states rate each arm keeps at a subscriber in another process
+(one listener process per 8 arms, raw messages, so that no single Python executor is what
+limits the count), the real-time factor each reports on its status, and the CPU seconds
+each spends per simulated second (from /proc). Target (issue 10): at 32 arms every arm
+keeps 90 % of its rate or reports a real-time factor below 1 that accounts for the gap; none
+collapses. The cost of
 one idle arm is the 1-process figure (target: at most a third of 0.08 CPU s per s).
 """
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -28,6 +31,7 @@ from scara_ros.dds import LATCHED, isolate_dds
 SIMULATOR = str(Path(sys.executable).parent / "scara_joint_simulator")
 COUNTS = (1, 8, 16, 32)
 RATE_HZ, WINDOW_SEC = 100.0, 10.0
+ARMS_PER_LISTENER = 8
 TICKS_PER_SEC = os.sysconf("SC_CLK_TCK")
 
 
@@ -38,23 +42,19 @@ def cpu_seconds(pid: int) -> float:
 
 
 class Arm:
-    """One namespaced simulator: its process, message count and last status."""
+    """One namespaced simulator: its process and last status."""
 
     def __init__(self, node, index: int) -> None:
-        namespace = f"/arm{index}"
+        self.namespace = f"/arm{index}"
         self.process = subprocess.Popen(
-            [SIMULATOR, "--ros-args", "-r", f"__ns:={namespace}"],
+            [SIMULATOR, "--ros-args", "-r", f"__ns:={self.namespace}"],
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
         )
-        self.count, self.status = 0, None
-        node.create_subscription(JointState, f"{namespace}/joint_states", self.receive, 100)
+        self.status = None
         node.create_subscription(
-            DiagnosticStatus, f"{namespace}/scara/simulator_status", self.report, LATCHED
+            DiagnosticStatus, f"{self.namespace}/scara/simulator_status", self.report, LATCHED
         )
-
-    def receive(self, _msg: JointState) -> None:
-        self.count += 1
 
     def report(self, status: DiagnosticStatus) -> None:
         self.status = status
@@ -64,28 +64,69 @@ class Arm:
         return float(values.get("real_time_factor", "nan"))
 
     def stop(self) -> None:
-        self.process.send_signal(signal.SIGINT)
-        try:
-            self.process.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
+        stop(self.process)
+
+
+def stop(process: subprocess.Popen) -> None:
+    process.send_signal(signal.SIGINT)
+    try:
+        process.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        process.kill()
+
+
+def start_listener(namespaces: list[str]) -> subprocess.Popen:
+    command = [sys.executable, __file__, "--listen", *namespaces]
+    return subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+
+
+def listen(namespaces: list[str]) -> None:
+    """Count raw /joint_states messages of ``namespaces``; print 'counting' when the window
+    starts and, at its end, the rate of each (JSON)."""
+    rclpy.init()
+    node = rclpy.create_node("bench_listener")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    counts = dict.fromkeys(namespaces, 0)
+
+    def counter(namespace: str):
+        def count(_msg: bytes) -> None:
+            counts[namespace] += 1
+
+        return count
+
+    for namespace in namespaces:
+        topic = f"{namespace}/joint_states"
+        node.create_subscription(JointState, topic, counter(namespace), 100, raw=True)
+    deadline = time.monotonic() + 60.0
+    while not all(counts.values()) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.05)
+    spin_for(executor, 3.0)  # discovery and start-up settle
+    counts.update(dict.fromkeys(namespaces, 0))
+    print("counting", flush=True)
+    start = time.monotonic()
+    spin_for(executor, WINDOW_SEC)
+    elapsed = time.monotonic() - start
+    print(json.dumps({name: count / elapsed for name, count in counts.items()}), flush=True)
 
 
 def measure(executor, node, count: int) -> None:
     arms = [Arm(node, index) for index in range(count)]
+    names = [arm.namespace for arm in arms]
+    groups = [names[k : k + ARMS_PER_LISTENER] for k in range(0, count, ARMS_PER_LISTENER)]
+    listeners = [start_listener(group) for group in groups]
     try:
-        deadline = time.monotonic() + 60.0
-        while not all(arm.count for arm in arms) and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        spin_for(executor, 3.0)  # discovery and start-up settle
-        for arm in arms:
-            arm.count = 0
+        for listener in listeners:
+            assert listener.stdout.readline().strip() == "counting"
         cpu0 = [cpu_seconds(arm.process.pid) for arm in arms]
         start = time.monotonic()
         spin_for(executor, WINDOW_SEC)
         elapsed = time.monotonic() - start
-        rates = [arm.count / elapsed for arm in arms]
         cpu = [(cpu_seconds(a.process.pid) - c) / elapsed for a, c in zip(arms, cpu0, strict=True)]
+        rate_of = {}
+        for listener in listeners:
+            rate_of.update(json.loads(listener.stdout.readline()))
+        rates = [rate_of[name] for name in names]
         factors = [arm.real_time_factor() for arm in arms]
         explained = all(
             rate >= 0.9 * RATE_HZ or factor * RATE_HZ <= rate * 1.1
@@ -98,11 +139,14 @@ def measure(executor, node, count: int) -> None:
             flush=True,
         )
     finally:
-        for arm in arms:
-            arm.stop()
+        for process in [arm.process for arm in arms] + listeners:
+            stop(process)
 
 
 def main() -> None:
+    if sys.argv[1:2] == ["--listen"]:
+        listen(sys.argv[2:])
+        return
     isolate_dds()
     rclpy.init()
     node = rclpy.create_node("bench_many_simulators")

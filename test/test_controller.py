@@ -249,10 +249,10 @@ def test_steps_only_while_paused_by_exactly_that_many_steps():
     paused = arm.tick(10)
     assert paused.paused and arm.tick(10).time == paused.time  # paused: time stands
     reply = arm.step(7)
-    arm.drain()
+    arm.tick(0)
     assert reply.wait(0.0).time == pytest.approx(paused.time + 7 * DT, abs=1e-12)
     too_many = arm.step(round(1 / DT) + 1)
-    arm.drain()
+    arm.tick(0)
     assert "must be from 1 to 1000" in too_many.wait(0.0).reason
 
 

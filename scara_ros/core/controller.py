@@ -3,8 +3,8 @@
 Other threads never touch the arm. They submit commands (thread-safe, applied in order)
 and read what the controller publishes: after every tick an immutable :class:`ArmSnapshot`,
 and for every command a :class:`Ticket` that its :class:`Outcome` completes. Only the thread
-that calls :meth:`ArmController.tick` and :meth:`ArmController.drain` (the physics loop)
-changes anything.
+that calls :meth:`ArmController.tick` and :meth:`ArmController.serve_until` (the physics
+loop) changes anything.
 
 A goal executes its plan, then settles (the plan is over but the arm is not yet within
 ``goal_tolerance``, for at most ``settle_time`` s), then ends: succeeded; aborted (settle
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import queue
 import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -152,8 +153,7 @@ class ArmController:
             VelocityFollower(limits, simulation.settings.dt), simulation.state[0]
         )
         self.paused = False
-        self.wake = threading.Event()  # set with every command: the loop need not sleep on
-        self._inbox: queue.SimpleQueue[Command] = queue.SimpleQueue()
+        self._inbox: queue.SimpleQueue[Command | None] = queue.SimpleQueue()
         self._active: _ActiveGoal | None = None
         self._publish()
 
@@ -196,8 +196,11 @@ class ArmController:
     def _submit(self, apply: Callable[..., Outcome | None], *args) -> Ticket:
         ticket = Ticket()
         self._inbox.put((apply, ticket, args))
-        self.wake.set()
         return ticket
+
+    def wake(self) -> None:
+        """End a :meth:`serve_until` now (to stop the loop)."""
+        self._inbox.put(None)
 
     # --- the physics loop ----------------------------------------------------------------
 
@@ -209,23 +212,35 @@ class ArmController:
         self._publish()
         return self.snapshot
 
-    def drain(self) -> ArmSnapshot:
-        """Apply the commands waiting, without stepping, and publish."""
-        if self._apply_commands():
+    def serve_until(self, deadline: float) -> ArmSnapshot:
+        """Apply commands as they come, without stepping, until the wall-clock ``deadline``
+        (``time.monotonic()``, s) or a :meth:`wake`; sleeps while none come."""
+        while (timeout := deadline - time.monotonic()) > 0.0:
+            try:
+                command = self._inbox.get(timeout=timeout)
+            except queue.Empty:
+                break
+            if command is None:
+                break
+            self._apply(command)
+            self._apply_commands()
             self._publish()
         return self.snapshot
 
-    def _apply_commands(self) -> bool:
-        applied = False
+    def _apply_commands(self) -> None:
         while True:
             try:
-                apply, ticket, args = self._inbox.get_nowait()
+                command = self._inbox.get_nowait()
             except queue.Empty:
-                return applied
-            outcome = self._guarded(apply, ticket, *args)
-            if outcome is not None:
-                self._guarded(ticket._complete, outcome)
-            applied = True
+                return
+            if command is not None:
+                self._apply(command)
+
+    def _apply(self, command: Command) -> None:
+        apply, ticket, args = command
+        outcome = self._guarded(apply, ticket, *args)
+        if outcome is not None:
+            self._guarded(ticket._complete, outcome)
 
     def _guarded(self, apply: Callable[..., Outcome | None], *args) -> Outcome | None:
         """``apply(*args)``; an exception stops the simulation (a fault, reported)."""

@@ -5,26 +5,17 @@ Times are wall seconds of ``time.monotonic()`` and simulated seconds.
 
 from __future__ import annotations
 
-import threading
 import time
 
 MAX_LAG_SEC = 0.1  # wall s a loop may fall behind and catch up; beyond that, time slips
 
 
 class Pacer:
-    """Deadlines ``period`` wall seconds apart, waited for by sleeping, never by spinning."""
+    """Deadlines ``period`` wall seconds apart (``time.monotonic()``), for a loop that
+    sleeps until each."""
 
     def __init__(self) -> None:
         self.deadline = time.monotonic()
-
-    def wait(self, wake: threading.Event) -> bool:
-        """Sleep until the deadline or until ``wake`` is set (and clear it); True if the
-        deadline has come, False if woken before."""
-        timeout = self.deadline - time.monotonic()
-        if timeout > 0.0 and wake.wait(timeout):
-            wake.clear()
-            return False
-        return True
 
     def next(self, period: float) -> None:
         """The next deadline, ``period`` s after the last. A loop more than MAX_LAG_SEC behind

@@ -16,6 +16,8 @@ interfaces (:mod:`scara_ros.nodes.motion_server`); with none the arm holds its p
 from __future__ import annotations
 
 import threading
+import time
+from array import array
 from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
@@ -92,6 +94,7 @@ class JointSimulatorNode(Node):
         self.motion = MotionServer(self, self.arm)
         apply_live(self, SIMULATOR_PARAMS, values, self.reconfigure)
         self.state_pub = self.create_publisher(JointState, "joint_states", 10)
+        self.state_msg = JointState(name=list(JOINT_NAMES))
         self.status_pub = self.create_publisher(
             DiagnosticStatus, "scara/simulator_status", LATCHED
         )
@@ -106,12 +109,10 @@ class JointSimulatorNode(Node):
 
     def run_physics(self) -> None:
         """Tick the arm at each deadline and publish; between deadlines, sleep, waking only
-        to apply commands; until the node stops."""
+        to apply commands as they come; until the node stops."""
         pacer = Pacer()
         while not self.stop.is_set():
-            if not pacer.wait(self.arm.wake):
-                self.arm.drain()
-                continue
+            self.arm.serve_until(pacer.deadline)
             live = self.live
             snapshot = self.arm.tick(live.steps_per_tick)
             try:
@@ -128,7 +129,7 @@ class JointSimulatorNode(Node):
 
     def stop_physics(self) -> None:
         self.stop.set()
-        self.arm.wake.set()
+        self.arm.wake()
 
     def reconfigure(self, values: dict) -> None:
         """Apply live parameter values at the next step boundary, or raise ConfigError."""
@@ -137,20 +138,25 @@ class JointSimulatorNode(Node):
         self.live = live
 
     def publish_state(self, snapshot: ArmSnapshot, publish_clock: bool) -> None:
-        msg = JointState(
-            name=list(JOINT_NAMES),
-            position=snapshot.position,
-            velocity=snapshot.velocity,
-            effort=snapshot.effort,
-        )
+        msg = self.state_msg  # one message, refilled: an idle arm's cost is mostly this
+        msg.position = array("d", snapshot.position)
+        msg.velocity = array("d", snapshot.velocity)
+        msg.effort = array("d", snapshot.effort)
         if publish_clock != (self.clock_pub is not None):
             self.clock_pub = _toggled(self, self.clock_pub)
         if self.clock_pub is not None:
             msg.header.stamp = _stamp(snapshot.time)
             self.clock_pub.publish(Clock(clock=msg.header.stamp))
         else:
-            msg.header.stamp = self.get_clock().now().to_msg()
+            _set_time(msg.header.stamp, self.wall_time_ns())
         self.state_pub.publish(msg)
+
+    def wall_time_ns(self) -> int:
+        """The node's clock now (ns): the system clock, read directly unless ROS time (a
+        /clock from elsewhere) is active, since the node's clock costs more than the rest of
+        a tick."""
+        clock = self.get_clock()
+        return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
 
     def publish_status(self, snapshot: ArmSnapshot) -> None:
         """Report on the latched status topic: a failure, or how the simulation runs."""
@@ -275,8 +281,13 @@ def _pacing(values: dict, dt: float) -> tuple[int, float]:
 
 
 def _stamp(seconds: float) -> Time:
-    nanoseconds = round(seconds * 1e9)
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+    stamp = Time()
+    _set_time(stamp, round(seconds * 1e9))
+    return stamp
+
+
+def _set_time(stamp: Time, nanoseconds: int) -> None:
+    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
 
 
 def executor() -> PoolExecutor:
