@@ -16,7 +16,6 @@ from scara_ros.core.model import (
     MODEL_PARAMS,
     ScaraModel,
     joint_errors,
-    limit_violations,
     load_model,
     within_limits,
 )
@@ -200,7 +199,6 @@ def test_limit_checks_agree_with_plain_comparisons(rows: list[tuple[float, ...]]
         for row in rows
     ]
     assert within_limits(model, q).tolist() == inside
-    assert (~limit_violations(model, q).any(axis=1)).tolist() == inside
     errors = joint_errors(model, q)
     assert [error == "" for error in errors] == inside
     for row, error in zip(rows, errors, strict=True):

@@ -352,7 +352,7 @@ class ArmController:
         else:
             result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
         if not result.success:
-            return self._outcome(ErrorCode.INVALID_GOAL, f"could not be planned: {result.reason}")
+            return self._outcome(result.code, f"could not be planned: {result.reason}")
         self._preempt("a newer goal")
         self.motion.follow_plan(result.plan, self.simulation.time)
         self._active = _ActiveGoal(ticket, result.plan, self.simulation.time)
@@ -379,7 +379,7 @@ class ArmController:
         if planned.start is not current:
             result = planner_for(self.limits).restart(result.plan, current, times)
         if not result.success:
-            return self._outcome(ErrorCode.INVALID_GOAL, result.reason)
+            return self._outcome(result.code, result.reason)
         self._preempt("a joint_trajectory")
         self.motion.follow_plan(result.plan, self.simulation.time)
         return self._outcome(ErrorCode.SUCCESSFUL, "", late=result.late)

@@ -230,12 +230,6 @@ def within_limits(model: ScaraModel, q: np.ndarray) -> np.ndarray:
     return columns_within_limits(model, np.moveaxis(np.asarray(q, dtype=float), -1, 0))
 
 
-def limit_violations(model: ScaraModel, q: np.ndarray) -> np.ndarray:
-    """(..., 4) True where a joint value is outside [lower, upper] or not finite."""
-    columns = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
-    return ~np.stack([in_limits(model, j, column) for j, column in enumerate(columns)], -1)
-
-
 def joint_error(model: ScaraModel, joint: int, value: float) -> str:
     """Describe one joint value: '' if in limits, else which limit it breaks and by what."""
     if in_limits(model, joint, value):

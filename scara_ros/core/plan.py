@@ -14,6 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import ruckig
 
+from scara_ros.core.outcome import ErrorCode
 from scara_ros.core.ruckig_calls import DOFS
 from scara_ros.core.sample import JointSample
 
@@ -171,3 +172,8 @@ class PlanResult:
     reason: str
     plan: Plan | None
     late: tuple[LateWaypoint, ...] = ()
+
+    @property
+    def code(self) -> ErrorCode:
+        """SUCCESSFUL, or INVALID_GOAL: a plan fails only on what it was asked."""
+        return ErrorCode.SUCCESSFUL if self.success else ErrorCode.INVALID_GOAL
