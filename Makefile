@@ -8,7 +8,11 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export RMW_IMPLEMENTATION := rmw_fastrtps_cpp
 
 INTERFACE_SOURCES := $(wildcard scara_interfaces/CMakeLists.txt scara_interfaces/package.xml \
-	scara_interfaces/srv/*.srv scara_interfaces/action/*.action)
+	scara_interfaces/cmake/*.cmake scara_interfaces/srv/*.srv scara_interfaces/action/*.action)
+CONTROL_MSGS := $(CURDIR)/vendor/control_msgs
+CONTROL_MSGS_SOURCES := $(wildcard $(CONTROL_MSGS)/CMakeLists.txt $(CONTROL_MSGS)/package.xml \
+	$(CONTROL_MSGS)/*/*.msg $(CONTROL_MSGS)/*/*.srv $(CONTROL_MSGS)/*/*.action \
+	scara_interfaces/cmake/*.cmake)
 
 .PHONY: setup test lint demo bench clean
 setup: $(VENV)/.scara_ros
@@ -19,15 +23,26 @@ $(VENV)/.requirements: requirements.txt requirements-dev.txt
 		-r requirements.txt -r requirements-dev.txt
 	touch $@
 
-$(VENV)/.scara_interfaces: $(VENV)/.requirements $(INTERFACE_SOURCES)
-	PATH=$(BIN):$$PATH VIRTUAL_ENV=$(VENV) cmake -S scara_interfaces -B $(BUILD) \
+# interface packages build with CMake from the wheels into the venv's prefix: $(call interfaces,SRC,BUILD)
+interfaces = PATH=$(BIN):$$PATH VIRTUAL_ENV=$(VENV) cmake -S $(1) -B $(2) \
 		-DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=$(VENV) \
-		-DPython3_EXECUTABLE=$(BIN)/python -DBUILD_TESTING=OFF --log-level=WARNING
-	PATH=$(BIN):$$PATH cmake --build $(BUILD) --parallel 2
-	cmake --install $(BUILD) > /dev/null
+		-DPython3_EXECUTABLE=$(BIN)/python -DBUILD_TESTING=OFF --log-level=WARNING \
+	&& PATH=$(BIN):$$PATH cmake --build $(2) --parallel 2 \
+	&& cmake --install $(2) > /dev/null
+
+$(VENV)/.scara_interfaces: $(VENV)/.requirements $(INTERFACE_SOURCES)
+	$(call interfaces,scara_interfaces,$(BUILD))
 	touch $@
 
-$(VENV)/.scara_ros: $(VENV)/.scara_interfaces setup.py setup.cfg package.xml resource/scara_ros \
+# control_msgs: the distribution's where one can be imported (a sourced Jazzy install), else
+# the vendored subset, built into the venv (and rebuilt there when its sources change)
+$(VENV)/.control_msgs: $(VENV)/.requirements $(CONTROL_MSGS_SOURCES)
+	if ! $(BIN)/python -c "import control_msgs.action" 2> /dev/null || $(BIN)/python -c \
+		"import control_msgs; assert control_msgs.__path__[0].startswith('$(VENV)/')"; then \
+		$(call interfaces,$(CONTROL_MSGS),$(CURDIR)/build/control_msgs); fi
+	touch $@
+
+$(VENV)/.scara_ros: $(VENV)/.scara_interfaces $(VENV)/.control_msgs setup.py setup.cfg package.xml resource/scara_ros \
 		$(wildcard config/* urdf/*) $(shell find scara_ros -name "*.py")
 	rm -rf build/lib  # setuptools would reinstall stale copies of deleted modules
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps \
