@@ -170,7 +170,8 @@ def test_a_goal_the_arm_cannot_settle_on_is_aborted_after_the_settle_time():
     duration = plan_move(quick, start, TARGET).plan.duration
     outcome, _ = run(arm, arm.start_goal(goal()))
     assert outcome.code == ErrorCode.GOAL_TOLERANCE_VIOLATED
-    assert "beyond the goal tolerance" in outcome.reason and "settle_time 0.05 s" in outcome.reason
+    assert "goal position error" in outcome.reason and "is beyond the tolerance" in outcome.reason
+    assert outcome.reason.endswith("after motion.settle_time = 0.05 s")
     assert outcome.time == pytest.approx(duration + 0.05, abs=2 * DT)
 
 

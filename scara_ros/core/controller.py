@@ -16,6 +16,7 @@ so a preemption keeps the reference smooth. Joint vectors are (rad, rad, m, rad)
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 import time
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from scara_ros.core.control import ComputedTorqueGains
+from scara_ros.core.joint_trajectory import SplineTrajectory, Tolerances, TrajectoryGoal
 from scara_ros.core.limits import MotionLimits
 from scara_ros.core.motion import MotionSource
 from scara_ros.core.outcome import ErrorCode, Outcome
@@ -135,9 +137,17 @@ def stopped_reason(failure: str) -> str:
 
 @dataclass(eq=False)
 class _ActiveGoal:
+    """A goal being executed: its reference from ``start_time`` (simulated s), the bounds
+    on the arm's error along it (None: unchecked) and at its end, and how long after the end
+    the arm may take to come within them (s; inf: no limit)."""
+
     ticket: Ticket
-    plan: Plan
-    start_time: float  # simulated s
+    plan: Plan | SplineTrajectory
+    start_time: float
+    path: Tolerances | None
+    goal: Tolerances
+    settle_time: float
+    settle_name: str  # the parameter that set settle_time, for the reason
     canceling: bool = False
 
 
@@ -166,6 +176,11 @@ class ArmController:
     def cancel(self, goal: Ticket) -> Ticket:
         """Brake the goal of ticket ``goal`` to rest; it ends canceled then."""
         return self._submit(self._cancel, goal)
+
+    def follow_joint_trajectory(self, goal: TrajectoryGoal) -> Ticket:
+        """Follow ``goal``'s spline through its points, as a trajectory controller does; the
+        ticket ends with the goal (preempting the active one)."""
+        return self._submit(self._follow_joint_trajectory, goal)
 
     def follow_trajectory(self, planned: Planned, times: Sequence[float] | None) -> Ticket:
         """Follow waypoints planned (with requested ``times``, s) from a recent reference."""
@@ -307,20 +322,25 @@ class ArmController:
             self._judge(active)
 
     def _judge(self, active: _ActiveGoal) -> None:
-        """Success once the plan is over and the arm within tolerance; failure when the
-        settle time is over too."""
-        plan, limits = active.plan, self.limits
+        """Path tolerance while the reference runs; at its end success within the goal
+        tolerance, failure when the settle time is over too."""
+        q, qd = self.simulation.state[:2]
         elapsed = self.simulation.time - active.start_time
+        plan = active.plan
         if elapsed < plan.duration:
+            if active.path is not None and elapsed >= 0.0:
+                violation = active.path.violation(self.motion.current(), q, qd, "path")
+                if violation:
+                    self.motion.brake()
+                    self._end_goal(ErrorCode.PATH_TOLERANCE_VIOLATED, violation)
             return
-        offset = float(np.max(np.abs(np.array(self.simulation.state[0]) - plan.final)))
-        if offset <= limits.goal_tolerance:
+        violation = active.goal.violation(plan.sample(plan.duration), q, qd, "goal")
+        if not violation:
             self._end_goal(ErrorCode.SUCCESSFUL, "reached the target")
-        elif elapsed >= plan.duration + limits.settle_time:
+        elif elapsed >= plan.duration + active.settle_time:
             self._end_goal(
                 ErrorCode.GOAL_TOLERANCE_VIOLATED,
-                f"final position off by {offset:.3g} beyond the goal tolerance"
-                f" {limits.goal_tolerance} after motion.settle_time {limits.settle_time:g} s",
+                f"{violation} after {active.settle_name} = {active.settle_time:g} s",
             )
 
     def _end_goal(self, code: ErrorCode, reason: str) -> None:
@@ -353,11 +373,47 @@ class ArmController:
             result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
         if not result.success:
             return self._outcome(result.code, f"could not be planned: {result.reason}")
-        self._preempt("a newer goal")
-        self.motion.follow_plan(result.plan, self.simulation.time)
-        self._active = _ActiveGoal(ticket, result.plan, self.simulation.time)
-        self._update_goal()  # a zero-length plan to where the arm is succeeds at once
+        limits = self.limits
+        position = np.full(4, limits.goal_tolerance)
+        goal_tolerance = Tolerances(position, np.full(4, math.inf))
+        self._start(
+            ticket,
+            result.plan,
+            0.0,
+            None,
+            goal_tolerance,
+            limits.settle_time,
+            "motion.settle_time",
+        )
         return None  # the ticket ends with the goal
+
+    def _follow_joint_trajectory(self, ticket: Ticket, goal: TrajectoryGoal):
+        refusal = self._refusal()
+        if refusal:
+            return refusal
+        start = self.motion.current()
+        spline = SplineTrajectory.through(start, goal.points)
+        settle = goal.goal_time if goal.goal_time > 0.0 else math.inf
+        path = goal.path if goal.path.checked else None
+        self._start(ticket, spline, goal.start_delay, path, goal.goal, settle, "goal_time")
+        return None
+
+    def _start(
+        self,
+        ticket: Ticket,
+        plan: Plan | SplineTrajectory,
+        delay: float,
+        path: Tolerances | None,
+        goal: Tolerances,
+        settle_time: float,
+        settle_name: str,
+    ) -> None:
+        """Make ``plan`` the reference from ``delay`` s on, preempting the active goal."""
+        self._preempt("a newer goal")
+        start_time = self.simulation.time + delay
+        self.motion.follow_plan(plan, start_time)
+        self._active = _ActiveGoal(ticket, plan, start_time, path, goal, settle_time, settle_name)
+        self._update_goal()  # a zero-length plan to where the arm is succeeds at once
 
     def _cancel(self, ticket: Ticket, goal: Ticket) -> Outcome:
         active = self._active
