@@ -13,8 +13,7 @@ import pytest
 import yaml
 from arm import Arm
 from conftest import NodeProcess
-from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.parameter_client import AsyncParameterClient
+from parameter_client import Parameters, plain
 from rosgraph_msgs.msg import Clock
 from watch import StateWatcher
 
@@ -25,38 +24,6 @@ from scara_ros.core.model import load_model
 
 MODEL = load_model()
 STARTUP_SEC = 20.0  # s: a node starting on a busy 2-core machine, with discovery
-
-
-class Parameters:
-    """One node's parameters through its parameter services."""
-
-    def __init__(self, ros_client, node_name: str) -> None:
-        self.ros = ros_client
-        self.client = AsyncParameterClient(ros_client.node, node_name)
-        assert self.client.wait_for_services(timeout_sec=10.0), f"no parameters of {node_name}"
-
-    def wait(self, future):
-        assert spin_until_done(self.ros.executor, future, 5.0), "no answer"
-        return future.result()
-
-    def set(self, name: str, value):
-        return self.wait(self.client.set_parameters([Parameter(name, value=value)])).results[0]
-
-    def get(self, name: str):
-        return parameter_value_to_python(self.wait(self.client.get_parameters([name])).values[0])
-
-    def dump(self) -> dict:
-        """Every parameter and its value, as ``ros2 param dump`` reads them."""
-        names = self.wait(self.client.list_parameters()).result.names
-        values = self.wait(self.client.get_parameters(names)).values
-        return {
-            name: _plain(parameter_value_to_python(v))
-            for name, v in zip(names, values, strict=True)
-        }
-
-
-def _plain(value):
-    return list(value) if not isinstance(value, str | bool | int | float) else value
 
 
 def rate(seconds: float = 1.5) -> float:
@@ -103,7 +70,7 @@ def test_invalid_or_read_only_values_are_refused_and_change_nothing(
     result = simulator_parameters.set(name, value)
     assert not result.successful
     assert reason in result.reason
-    assert _plain(simulator_parameters.get(name)) == _plain(before)
+    assert plain(simulator_parameters.get(name)) == plain(before)
 
 
 def test_motion_limits_apply_live(ros_client, simulator_parameters):

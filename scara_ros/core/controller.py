@@ -111,7 +111,8 @@ class GoalFeedback:
 class ArmSnapshot:
     """The arm after a tick: simulated ``time`` (s), joint state and efforts (N m, N m, N,
     N m), the motion ``reference`` (where new plans start), the limits in force, why the
-    simulation stopped ('' while it runs), and the active goal's feedback."""
+    simulation stopped ('' while it runs), the active goal's feedback, and the plan the
+    reference follows with its start (simulated s), if any."""
 
     time: float
     position: tuple[float, ...]
@@ -123,6 +124,7 @@ class ArmSnapshot:
     paused: bool
     failure: str
     goal: GoalFeedback | None
+    plan: tuple[Plan | SplineTrajectory, float] | None  # the reference's plan and its start
 
     @property
     def stopped(self) -> str:
@@ -291,6 +293,7 @@ class ArmController:
             self.paused,
             simulation.failure,
             self._feedback(q),
+            (self.motion.plan, self.motion.start_time) if self.motion.plan else None,
         )
 
     def _feedback(self, q: Sequence[float]) -> GoalFeedback | None:

@@ -15,6 +15,7 @@ trajectory runs, a goal tolerance at its end (within ``goal_time`` s after it, 0
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -22,6 +23,7 @@ import numpy as np
 
 from scara_ros.core.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_errors
 from scara_ros.core.outcome import ErrorCode
+from scara_ros.core.params import ConfigError, ParamSpec, check_params
 from scara_ros.core.sample import JointSample
 
 ALL_JOINTS = -1
@@ -230,3 +232,78 @@ class TrajectoryGoal:
     goal: Tolerances
     goal_time: float
     start_delay: float = 0.0
+
+
+CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec(
+        "controller_name",
+        "name of the trajectory controller: its action and topics are under it",
+        kind=str,
+        read_only=True,
+    ),
+    ParamSpec(
+        "allow_partial_joints_goal", "accept goals naming only some joints (others hold)", bool
+    ),
+    ParamSpec("action_monitor_rate", "feedback rate of a goal (Hz)", minimum=1.0, maximum=1000.0),
+    ParamSpec(
+        "state_publish_rate",
+        "controller_state rate (Hz)",
+        minimum=1.0,
+        maximum=1000.0,
+        read_only=True,
+    ),
+    ParamSpec(
+        "constraints.goal_time",
+        "time after a trajectory's end to come within the goal tolerances (s); 0: unlimited",
+        minimum=0.0,
+    ),
+    ParamSpec(
+        "constraints.stopped_velocity_tolerance",
+        "joint speed at a trajectory's end that counts as stopped (rad/s or m/s); 0: any",
+        minimum=0.0,
+    ),
+    *(
+        ParamSpec(
+            f"constraints.{joint}.{kind}",
+            f"default {what} position tolerance of {joint} ({unit}); 0: unchecked",
+            minimum=0.0,
+        )
+        for joint, unit in zip(JOINT_NAMES, JOINT_UNITS, strict=True)
+        for kind, what in (("trajectory", "path"), ("goal", "goal"))
+    ),
+)
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """What the trajectory controller takes from its parameters (CONTROLLER_PARAMS)."""
+
+    name: str
+    allow_partial_joints_goal: bool
+    action_monitor_rate: float
+    state_publish_rate: float
+    goal_time: float
+    path: Tolerances
+    goal: Tolerances
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any]) -> ControllerSettings:
+        checked = check_params(CONTROLLER_PARAMS, values)
+        if not checked["controller_name"]:
+            raise ConfigError("controller_name must not be empty")
+        stopped = checked["constraints.stopped_velocity_tolerance"] or math.inf
+        return cls(
+            checked["controller_name"],
+            checked["allow_partial_joints_goal"],
+            checked["action_monitor_rate"],
+            checked["state_publish_rate"],
+            checked["constraints.goal_time"],
+            _default_tolerances(checked, "trajectory", math.inf),
+            _default_tolerances(checked, "goal", stopped),
+        )
+
+
+def _default_tolerances(values: Mapping[str, Any], kind: str, speed: float) -> Tolerances:
+    """Per-joint ``constraints.<joint>.<kind>`` position bounds (0: unchecked), ``speed``."""
+    position = [values[f"constraints.{joint}.{kind}"] or math.inf for joint in JOINT_NAMES]
+    return Tolerances(np.array(position), np.full(_DOFS, speed))

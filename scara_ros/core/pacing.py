@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 
-MAX_LAG_SEC = 0.1  # wall s a loop may fall behind and catch up; beyond that, time slips
+MAX_LAG_SEC = 0.25  # wall s a loop may fall behind and catch up; beyond that, time slips
 
 
 class Pacer:

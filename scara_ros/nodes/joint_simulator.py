@@ -8,7 +8,7 @@ dynamics and ``dt`` are read-only; every other parameter applies live, at a step
 Services ``scara/reset``, ``scara/pause`` and ``scara/step`` (steps while paused);
 ``scara/simulator_status`` reports, about once a second, the simulated time, the achieved
 real-time factor and how far behind the loop runs (behind schedule it catches up for at most
-0.1 s, then sleeps and lets simulated time slip), and at once a numerical blow-up or a fault
+0.25 s, then sleeps and lets simulated time slip), and at once a numerical blow-up or a fault
 in the loop, after which the last finite state is held. The reference comes from the motion
 interfaces (:mod:`scara_ros.nodes.motion_server`); with none the arm holds its position.
 """
@@ -26,22 +26,25 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from scara_interfaces.srv import Step
 from scara_ros.core.control import CONTROL_PARAMS, ComputedTorqueGains
 from scara_ros.core.controller import ArmController, ArmSnapshot, Ticket
 from scara_ros.core.dynamics import DYNAMICS_PARAMS, ScaraDynamics
+from scara_ros.core.joint_trajectory import CONTROLLER_PARAMS, ControllerSettings
 from scara_ros.core.limits import MOTION_PARAMS, MotionLimits
 from scara_ros.core.model import JOINT_NAMES, ScaraModel, joint_errors, model_params
 from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.pacing import Pacer, RealTimeMeter
-from scara_ros.core.params import ConfigError, ParamSpec
+from scara_ros.core.params import ConfigError, ParamSpec, robot_description
 from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
 from scara_ros.dds import LATCHED
 from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.motion_server import MotionServer
 from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.nodes.trajectory_controller import TrajectoryController
 
 PUBLISH_PARAMS = (
     ParamSpec(
@@ -64,8 +67,9 @@ SIMULATOR_PARAMS = (
     + SIMULATION_PARAMS
     + PUBLISH_PARAMS
     + MOTION_PARAMS
+    + CONTROLLER_PARAMS
 )
-PARAMS_FILES = ("arm.yaml", "dynamics.yaml", "simulator.yaml", "motion.yaml")
+PARAMS_FILES = ("arm.yaml", "dynamics.yaml", "simulator.yaml", "motion.yaml", "controller.yaml")
 SLIP_FRACTION = 0.9  # an achieved real-time factor below this share of the target: behind
 ANSWER_TIMEOUT_SEC = 5.0  # wall s a service waits for the physics loop to apply its command
 
@@ -92,6 +96,11 @@ class JointSimulatorNode(Node):
         self.reported = ""
         self.meter = RealTimeMeter(simulation.time)
         self.motion = MotionServer(self, self.arm)
+        self.trajectories = TrajectoryController(
+            self, self.arm, lambda: self.live.controller, self.clock_offset
+        )
+        self.description_pub = self.create_publisher(String, "robot_description", LATCHED)
+        self.description_pub.publish(String(data=robot_description()))
         apply_live(self, SIMULATOR_PARAMS, values, self.reconfigure)
         self.state_pub = self.create_publisher(JointState, "joint_states", 10)
         self.state_msg = JointState(name=list(JOINT_NAMES))
@@ -134,8 +143,10 @@ class JointSimulatorNode(Node):
     def reconfigure(self, values: dict) -> None:
         """Apply live parameter values at the next step boundary, or raise ConfigError."""
         live = _LiveSettings.from_params(values)
-        self.arm.reconfigure(live.gains, live.settings, live.limits)
-        self.live = live
+        outcome = self.answer(self.arm.reconfigure(live.gains, live.settings, live.limits))
+        if not outcome.success:
+            raise ConfigError(outcome.reason)
+        self.live = live  # applied: the next request sees the new values
 
     def publish_state(self, snapshot: ArmSnapshot, publish_clock: bool) -> None:
         msg = self.state_msg  # one message, refilled: an idle arm's cost is mostly this
@@ -150,6 +161,12 @@ class JointSimulatorNode(Node):
         else:
             _set_time(msg.header.stamp, self.wall_time_ns())
         self.state_pub.publish(msg)
+
+    def clock_offset(self) -> float:
+        """The node's clock minus the simulated time (s): 0 while it publishes /clock."""
+        if self.live.publish_clock:
+            return 0.0
+        return self.wall_time_ns() * 1e-9 - self.arm.snapshot.time
 
     def wall_time_ns(self) -> int:
         """The node's clock now (ns): the system clock, read directly unless ROS time (a
@@ -232,6 +249,7 @@ class _LiveSettings:
     limits: MotionLimits
     gains: ComputedTorqueGains
     settings: SimulationSettings
+    controller: ControllerSettings
     steps_per_tick: int  # physics steps per joint_states message
     wall_period: float  # wall s between messages; 0: as fast as possible
     publish_clock: bool
@@ -248,6 +266,7 @@ class _LiveSettings:
             MotionLimits.from_params(values, geometry),
             ComputedTorqueGains.from_params(values),
             settings,
+            ControllerSettings.from_params(values),
             *_pacing(values, settings.dt),
             values["publish_clock"],
             values["real_time_factor"],

@@ -30,6 +30,7 @@ from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.planner import MODES, plan_move, plan_waypoints
 from scara_ros.nodes.convert import joint_vector, solve_pose
+from scara_ros.nodes.goals import follow
 
 FEEDBACK_PERIOD_SEC = 0.05  # wall time between feedback messages
 
@@ -114,21 +115,16 @@ class MotionServer:
     def execute(self, handle: ServerGoalHandle):
         """Publish feedback until the goal ends; return its result."""
         ticket = self.tickets.pop(bytes(handle.goal_id.uuid))
-        canceling = False
-        while (outcome := ticket.wait(FEEDBACK_PERIOD_SEC)) is None:
-            if not self.node.context.ok():
-                handle.abort()  # the physics has stopped: the goal cannot end otherwise
-                return _result(handle, False, "the simulator is shutting down", [], 0.0)
-            if handle.is_cancel_requested and not canceling:
-                self.arm.cancel(ticket)
-                canceling = True
-            self.publish_feedback(handle, ticket)
-        if outcome.success:
-            handle.succeed()
-        elif outcome.canceled and handle.is_cancel_requested:
-            handle.canceled()
-        else:
-            handle.abort()
+        outcome = follow(
+            self.node,
+            self.arm,
+            handle,
+            ticket,
+            lambda: FEEDBACK_PERIOD_SEC,
+            lambda: self.publish_feedback(handle, ticket),
+        )
+        if outcome is None:
+            return _result(handle, False, "the simulator is shutting down", [], 0.0)
         return _result(
             handle, outcome.success, outcome.reason, outcome.position, outcome.max_tracking_error
         )

@@ -1,0 +1,40 @@
+"""Running an action goal on the ArmController: wait for its ticket, relay cancel, feedback."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from rclpy.action.server import ServerGoalHandle
+from rclpy.node import Node
+
+from scara_ros.core.controller import ArmController, Ticket
+from scara_ros.core.outcome import Outcome
+
+
+def follow(
+    node: Node,
+    arm: ArmController,
+    handle: ServerGoalHandle,
+    ticket: Ticket,
+    period: Callable[[], float],
+    feedback: Callable[[], None],
+) -> Outcome | None:
+    """Wait for ``ticket``'s outcome, calling ``feedback()`` every ``period()`` s and passing
+    a cancel request on to ``arm``; end ``handle`` as the outcome says. None if the node
+    shuts down first (the goal is then aborted)."""
+    canceling = False
+    while (outcome := ticket.wait(period())) is None:
+        if not node.context.ok():
+            handle.abort()  # the physics has stopped: the goal cannot end otherwise
+            return None
+        if handle.is_cancel_requested and not canceling:
+            arm.cancel(ticket)
+            canceling = True
+        feedback()
+    if outcome.success:
+        handle.succeed()
+    elif outcome.canceled and handle.is_cancel_requested:
+        handle.canceled()
+    else:
+        handle.abort()
+    return outcome
