@@ -74,10 +74,11 @@ def lagrangian(name: str, q: np.ndarray, qd: np.ndarray) -> float:
     v2 = v1 + l2 * (qd[0] + qd[1]) * np.array([-np.sin(q12), np.cos(q12), 0.0])
     kinetic = 0.5 * elbow * v1 @ v1 + 0.5 * forearm * v2 @ v2
     potential = -gravity @ (elbow * p1 + forearm * p2)
-    if name != "chapter":  # quill and payload below the end of link 2, d3 down; the rotor
+    if name != "chapter":  # quill and payload below the end of link 2, d3 down; the wrist,
         moving = VALUES["dynamics.quill_mass"] + VALUES["dynamics.payload_mass"]
         v3 = v2 + np.array([0.0, 0.0, -qd[2]])
-        kinetic += 0.5 * moving * v3 @ v3 + 0.5 * VALUES["dynamics.wrist_inertia"] * qd[3] ** 2
+        yaw_rate = qd[0] + qd[1] - qd[3]  # the tool's yaw q1 + q2 - q4 (its z axis points down)
+        kinetic += 0.5 * moving * v3 @ v3 + 0.5 * VALUES["dynamics.wrist_inertia"] * yaw_rate**2
         potential -= moving * gravity @ (p2 + np.array([0.0, 0.0, -q[2]]))
     return kinetic - potential
 

@@ -1,14 +1,20 @@
-"""The installed URDF describes the same arm as the core's D-H model."""
+"""The installed URDF describes the same arm as the core: its D-H model and its dynamics."""
 
 from __future__ import annotations
 
+import dataclasses
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
+import pytest
 
+from scara_ros.core.dynamics import bias_forces, forward_dynamics, load_dynamics, mass_matrix
 from scara_ros.core.kinematics import forward_transform
 from scara_ros.core.model import JOINT_NAMES, load_model
+from scara_ros.core.params import config_path, load_params_file
+from scara_ros.core.urdf import installed_urdf
 
 URDF = Path(__file__).resolve().parents[1] / "urdf" / "adept_three.urdf"
 MODEL = load_model()
@@ -66,3 +72,52 @@ def test_urdf_joint_limits_are_the_configured_ones():
         assert float(limit.get("lower")) == MODEL.lower[index]
         assert float(limit.get("upper")) == MODEL.upper[index]
         assert float(limit.get("velocity")) == MODEL.max_velocity[index]
+
+
+# --- the URDF carries the simulator's dynamics: pinocchio reads it as the core's model ---------
+
+DYNAMICS = load_dynamics()
+FRICTION = np.array(DYNAMICS.viscous_friction)
+
+
+def test_the_installed_urdf_is_the_one_made_from_the_configuration():
+    assert URDF.read_text() == installed_urdf()  # regenerate: python -m scara_ros.core.urdf
+
+
+def rigid_body():
+    """pinocchio's model of the installed URDF, gravity as config/dynamics.yaml has it."""
+    model = pin.buildModelFromUrdf(str(URDF))
+    values = load_params_file(config_path("dynamics.yaml"))
+    gravity = values["dynamics.gravity"] * np.array(values["dynamics.gravity_direction"])
+    model.gravity.linear = gravity
+    return model, model.createData()
+
+
+def random_states(count: int, seed: int = 5):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(MODEL.lower, MODEL.upper, size=(count, 4))
+    return q, rng.uniform(-3.0, 3.0, (count, 4)), rng.uniform(-50.0, 50.0, (count, 4))
+
+
+def test_pinocchio_and_the_core_agree_on_the_urdfs_dynamics():
+    model, data = rigid_body()
+    np.testing.assert_array_equal(model.damping, FRICTION)  # viscous friction as damping
+    frictionless = dataclasses.replace(DYNAMICS, viscous_friction=(0.0,) * 4)
+    for q, qd, tau in zip(*random_states(50), strict=True):
+        inertia = pin.crba(model, data, q)
+        inertia = np.triu(inertia) + np.triu(inertia, 1).T
+        np.testing.assert_allclose(inertia, mass_matrix(DYNAMICS, q), atol=1e-9)
+        bias = pin.nonLinearEffects(model, data, q, qd)
+        np.testing.assert_allclose(bias, bias_forces(frictionless, q, qd), atol=1e-9)
+        qdd = pin.aba(model, data, q, qd, tau - FRICTION * qd)  # damping is not in aba
+        np.testing.assert_allclose(qdd, forward_dynamics(DYNAMICS, q, qd, tau), atol=1e-9)
+
+
+def test_the_wrist_drive_reacts_on_links_1_and_2():
+    """The issue's case: from rest at (0, 0.5, 0.1, 0) with tau4 = 20 N m (its limit), the
+    quill held against gravity: the rigid body's q1'' = -2.6 and q2'' = +9.3 rad/s^2."""
+    q, torque = np.array([0.0, 0.5, 0.1, 0.0]), np.array([0.0, 0.0, 0.0, 20.0])
+    weight = np.array([0.0, 0.0, bias_forces(DYNAMICS, q, np.zeros(4))[2], 0.0])
+    qdd = forward_dynamics(DYNAMICS, q, np.zeros(4), torque + weight)
+    assert qdd[0] == pytest.approx(-2.6, abs=0.01) and qdd[1] == pytest.approx(9.29, abs=0.01)
+    assert qdd[2] == pytest.approx(0.0, abs=1e-12)

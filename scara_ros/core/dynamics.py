@@ -21,14 +21,21 @@ coefficient of B2 are opposite, as the power balance q'^T B = q'^T A' q' / 2 req
 chapter's gravity terms, proportional to sin q1 and sin(q1 + q2) of "a double inverted
 pendulum", are those of g along -x: q = 0 points straight up.
 
-AdeptThree simulator model (joint vector (q1, q2, d3, q4), rad, rad, m, rad): joints 1-2 are
-the 2-link arm in the horizontal base x-y plane, with M2 carrying the quill and the payload
-too; joint 3 moves the quill and payload, mass m3, along -z (d3 grows downwards), so its
-gravity force is C3 = -m3 g3 with g3 the gravity component along +d3; joint 4 is a rotor of
-inertia J4. Its coupling to joints 1-2 through the tool's absolute yaw is neglected (J4 is two
-orders of magnitude below A22). Viscous friction F q' adds to the bias on every joint:
+AdeptThree simulator model (joint vector (q1, q2, d3, q4), rad, rad, m, rad), a rigid body
+model that its URDF states too: joints 1-2 are the 2-link arm in the horizontal base x-y
+plane, with M2 carrying the quill and the payload too; joint 3 moves the quill and payload,
+mass m3, along -z (d3 grows downwards), so its gravity force is C3 = -m3 g3 with g3 the
+gravity component along +d3; joint 4 turns the wrist, inertia J4 about its axis, which
+points down: the wrist's absolute yaw rate is w = q1' + q2' - q4', and its kinetic energy
+1/2 J4 w^2 couples joint 4 to joints 1 and 2 (the drive's reaction acts on link 2).
+Viscous friction F q' adds to the bias on every joint:
 
-    tau = M(q) q'' + bias(q, q'),  M = diag(A(q2), m3, J4),  bias = B + C + F q'.
+    tau = M(q) q'' + bias(q, q'),  bias = B + C + F q',
+    M = [[A11 + J4, A12 + J4, 0, -J4], [A12 + J4, A22 + J4, 0, -J4], [0, 0, m3, 0],
+         [-J4, -J4, 0, J4]].
+
+In closed form, with r = tau - bias: A [q1'', q2''] = [r1 + r4, r2 + r4], d3'' = r3 / m3 and
+q4'' = q1'' + q2'' + r4 / J4.
 
 Arrays: the last axis is the joint axis, leading axes are batch axes. The model classes
 also give the terms per joint component (floats or arrays) for the single-arm float path.
@@ -146,6 +153,11 @@ def read_params(
     return result
 
 
+def read_dynamics_params(values: Mapping[str, Any]) -> dict[str, Any]:
+    """The checked ``dynamics.*`` values by short name (DYNAMICS_PARAMS); ConfigError if bad."""
+    return read_params(DYNAMICS_PARAMS, values, _VECTOR_SIZES)
+
+
 def _vector(spec: ParamSpec, value: list, size: int) -> tuple[float, ...]:
     if len(value) != size:
         raise ConfigError(f"{spec.name} = {value!r} must have {size} elements")
@@ -253,7 +265,7 @@ class ScaraDynamics:
         cls, values: Mapping[str, Any], link_lengths: tuple[float, float]
     ) -> ScaraDynamics:
         """From ``dynamics.*`` parameters (DYNAMICS_PARAMS) and the kinematic l1, l2 (m)."""
-        params = read_params(DYNAMICS_PARAMS, values, _VECTOR_SIZES)
+        params = read_dynamics_params(values)
         gravity = gravity_vector(params, "dynamics")
         moving = params["quill_mass"] + params["payload_mass"]
         elbow, forearm = params["link_mass"]
@@ -270,7 +282,8 @@ class ScaraDynamics:
         )
 
     def inertia_terms(self, cos_sin: CosSin, q: Sequence[Scalar]) -> Terms:
-        """(A11, A12, A22, m3, J4): the 2x2 block, then the diagonal of joints 3 and 4."""
+        """(A11, A12, A22, m3, J4): the arm's 2x2 block, the quill mass and the wrist inertia,
+        from which M follows (module docstring)."""
         return (*self.arm.inertia_terms(cos_sin, q), self.quill_mass, self.wrist_inertia)
 
     def dynamics_terms(
@@ -299,15 +312,18 @@ Model = TwoLinkArm | ScaraDynamics
 
 
 def solve_dynamics(inertia: Terms, bias: Terms, tau: Sequence[Scalar]) -> Terms:
-    """q'' = M^-1 (tau - bias) per component: the 2x2 block in closed form, then (4 joints)
-    the diagonal of joints 3 and 4."""
+    """q'' = M^-1 (tau - bias) per component, in closed form (module docstring): the 2x2
+    block, then (4 joints) the quill and the wrist coupled to joints 1-2."""
     a11, a12, a22 = inertia[0], inertia[1], inertia[2]
     r1, r2 = tau[0] - bias[0], tau[1] - bias[1]
+    if len(tau) == 4:
+        r4 = tau[3] - bias[3]
+        r1, r2 = r1 + r4, r2 + r4
     inverse_det = 1.0 / (a11 * a22 - a12 * a12)
     qdd1, qdd2 = (a22 * r1 - a12 * r2) * inverse_det, (a11 * r2 - a12 * r1) * inverse_det
     if len(tau) == 2:
         return qdd1, qdd2
-    return qdd1, qdd2, (tau[2] - bias[2]) / inertia[3], (tau[3] - bias[3]) / inertia[4]
+    return qdd1, qdd2, (tau[2] - bias[2]) / inertia[3], qdd1 + qdd2 + r4 / inertia[4]
 
 
 def apply_dynamics(inertia: Terms, bias: Terms, qdd: Sequence[Scalar]) -> Terms:
@@ -317,7 +333,8 @@ def apply_dynamics(inertia: Terms, bias: Terms, qdd: Sequence[Scalar]) -> Terms:
     tau1, tau2 = a11 * x1 + a12 * x2 + bias[0], a12 * x1 + a22 * x2 + bias[1]
     if len(qdd) == 2:
         return tau1, tau2
-    return tau1, tau2, inertia[3] * qdd[2] + bias[2], inertia[4] * qdd[3] + bias[3]
+    wrist = inertia[4] * (x1 + x2 - qdd[3])  # J4 w', the wrist's yaw acceleration torque
+    return tau1 + wrist, tau2 + wrist, inertia[3] * qdd[2] + bias[2], bias[3] - wrist
 
 
 def kinetic_energy_terms(inertia: Terms, qd: Sequence[Scalar]) -> Scalar:
@@ -326,7 +343,8 @@ def kinetic_energy_terms(inertia: Terms, qd: Sequence[Scalar]) -> Scalar:
     v1, v2 = qd[0], qd[1]
     twice = v1 * (a11 * v1 + 2.0 * a12 * v2) + a22 * v2 * v2
     if len(qd) == 4:
-        twice = twice + inertia[3] * qd[2] * qd[2] + inertia[4] * qd[3] * qd[3]
+        yaw_rate = v1 + v2 - qd[3]
+        twice = twice + inertia[3] * qd[2] * qd[2] + inertia[4] * yaw_rate * yaw_rate
     return 0.5 * twice
 
 
@@ -369,12 +387,15 @@ def joint_last(x: np.ndarray) -> np.ndarray:
 
 def mass_matrix(model: Model, q: Any) -> np.ndarray:
     """(..., n, n) symmetric positive definite joint-space inertia M(q) (kg m^2, kg)."""
-    a11, a12, a22, *diagonal = model.inertia_terms(array_cos_sin, columns(q))
+    a11, a12, a22, *rest = model.inertia_terms(array_cos_sin, columns(q))
     shape = np.shape(a11)
     matrix = np.zeros((*shape, model.n_joints, model.n_joints))
     matrix[..., 0, 0], matrix[..., 0, 1], matrix[..., 1, 0], matrix[..., 1, 1] = a11, a12, a12, a22
-    for joint, value in enumerate(diagonal, start=2):
-        matrix[..., joint, joint] = value
+    if rest:
+        quill, wrist = rest
+        matrix[..., 2, 2] = quill
+        wrist_rate = np.array([1.0, 1.0, 0.0, -1.0])  # w = q1' + q2' - q4'
+        matrix += np.multiply.outer(np.asarray(wrist), np.outer(wrist_rate, wrist_rate))
     return matrix
 
 

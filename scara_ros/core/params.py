@@ -89,18 +89,13 @@ def load_params_file(path: str | Path, node_name: str = "/**") -> dict[str, Any]
     return values
 
 
-def config_path(name: str, folder: str = "config") -> Path:
-    """Locate ``<folder>/<name>``: source tree, then each ament prefix, then ``sys.prefix``."""
-    candidates = [Path(__file__).resolve().parents[2] / folder / name]
+def config_path(name: str) -> Path:
+    """Locate ``config/<name>``: source tree, then each ament prefix, then ``sys.prefix``."""
+    candidates = [Path(__file__).resolve().parents[2] / "config" / name]
     prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     for prefix in [*prefixes, sys.prefix]:
-        candidates.append(Path(prefix) / "share" / "scara_ros" / folder / name)
+        candidates.append(Path(prefix) / "share" / "scara_ros" / "config" / name)
     for candidate in candidates:
         if candidate.is_file():
             return candidate
-    raise ConfigError(f"{folder} file {name} not found in {', '.join(map(str, candidates))}")
-
-
-def robot_description() -> str:
-    """The arm's URDF (``urdf/adept_three.urdf``), as robot_state_publisher publishes it."""
-    return config_path("adept_three.urdf", "urdf").read_text()
+    raise ConfigError(f"config file {name} not found in {', '.join(map(str, candidates))}")

@@ -38,8 +38,9 @@ from scara_ros.core.limits import MOTION_PARAMS, MotionLimits
 from scara_ros.core.model import JOINT_NAMES, ScaraModel, joint_errors, model_params
 from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.pacing import Pacer, RealTimeMeter
-from scara_ros.core.params import ConfigError, ParamSpec, robot_description
+from scara_ros.core.params import ConfigError, ParamSpec
 from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
+from scara_ros.core.urdf import robot_urdf
 from scara_ros.dds import LATCHED
 from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.motion_server import MotionServer
@@ -100,7 +101,7 @@ class JointSimulatorNode(Node):
             self, self.arm, lambda: self.live.controller, self.clock_offset
         )
         self.description_pub = self.create_publisher(String, "robot_description", LATCHED)
-        self.description_pub.publish(String(data=robot_description()))
+        self.description_pub.publish(String(data=robot_urdf(geometry, values)))
         apply_live(self, SIMULATOR_PARAMS, values, self.reconfigure)
         self.state_pub = self.create_publisher(JointState, "joint_states", 10)
         self.state_msg = JointState(name=list(JOINT_NAMES))
