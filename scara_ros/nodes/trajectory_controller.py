@@ -149,7 +149,8 @@ class TrajectoryController:
         goal_time: float,
     ) -> TrajectoryGoal | Refusal:
         """The goal starting at ``header.stamp`` (zero: now); points already past are
-        dropped; OLD_HEADER_TIMESTAMP if none is left."""
+        dropped; OLD_HEADER_TIMESTAMP if none is left, INVALID_GOAL if it would end later
+        than ``motion.max_duration`` from now."""
         stamp = _seconds(trajectory.header.stamp)
         delay = 0.0
         if stamp > 0.0:
@@ -169,6 +170,13 @@ class TrajectoryController:
                 None if points.accelerations is None else points.accelerations[future],
             )
             delay = 0.0
+        longest = self.arm.snapshot.limits.max_duration
+        if delay + points.times[-1] > longest:
+            return Refusal(
+                ErrorCode.INVALID_GOAL,
+                f"the trajectory ends {delay + points.times[-1]:g} s from now, beyond"
+                f" motion.max_duration = {longest:g} s",
+            )
         return TrajectoryGoal(points, path, goal, goal_time, delay)
 
     def check_goal(self, request: FollowJointTrajectory.Goal) -> GoalResponse:
