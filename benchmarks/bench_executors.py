@@ -15,7 +15,6 @@ where it is faster and answers everything (issue 10).
 
 from __future__ import annotations
 
-import signal
 import subprocess
 import sys
 import time
@@ -24,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from bench_ik_service import ik_requests, round_trips
-from bench_many_simulators import cpu_seconds
+from bench_many_simulators import cpu_seconds, stop
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
@@ -42,14 +41,6 @@ ANSWER_SEC, WINDOW_SEC = 10.0, 10.0
 def start(node: str, executor: str) -> subprocess.Popen:
     command = [sys.executable, str(HERE / "executor_node.py"), node, executor]
     return subprocess.Popen([*command, "--ros-args", "-r", f"__ns:=/{executor}"])
-
-
-def stop(process: subprocess.Popen) -> None:
-    process.send_signal(signal.SIGINT)
-    try:
-        process.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        process.kill()
 
 
 def answers(executor, client, request) -> bool:

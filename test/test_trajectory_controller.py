@@ -16,6 +16,7 @@ from rclpy.action import ActionClient
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from scara_interfaces.action import MoveJoints
 from scara_ros.client import spin_until_done
 from scara_ros.core.model import JOINT_NAMES
 from scara_ros.dds import LATCHED
@@ -261,3 +262,18 @@ def test_robot_description_reaches_a_late_subscriber(ros_client, simulator):
     ros_client.node.create_subscription(String, "/robot_description", received.append, LATCHED)
     assert ros_client.spin_until(lambda: received, 5.0)
     assert '<robot name="adept_three">' in received[0].data
+
+
+def test_a_move_joints_goal_and_a_trajectory_goal_preempt_each_other(jtc):
+    jtc.arm.reset()
+    times, p, v, a = moveit_like(duration=3.0)
+    trajectory_goal = jtc.send(trajectory(times, p, v, a))
+    jtc.arm.wait(0.5)
+    move = jtc.arm.send(jtc.arm.move_joints, MoveJoints.Goal(positions=[0.2, 0.9, 0.05, 0.3]))
+    preempted = jtc.outcome(trajectory_goal)
+    assert preempted.status == STATUS_ABORTED
+    assert preempted.result.error_string == "preempted by a newer goal"
+    jtc.arm.wait(0.3)
+    replacing = jtc.send(trajectory(times, p, v, a))
+    assert jtc.arm.result(move).message == "preempted by a newer goal"
+    assert jtc.outcome(replacing).result.error_code == Result.SUCCESSFUL

@@ -11,6 +11,30 @@ from scara_ros.core.controller import ArmController, Ticket
 from scara_ros.core.outcome import Outcome
 
 
+class AcceptedGoals:
+    """The tickets of accepted goals, from their start until they execute on ``arm``."""
+
+    def __init__(self, node: Node, arm: ArmController) -> None:
+        self.node, self.arm = node, arm
+        self._tickets: dict[bytes, Ticket] = {}
+
+    def start(self, handle: ServerGoalHandle, ticket: Ticket) -> None:
+        self._tickets[bytes(handle.goal_id.uuid)] = ticket
+        handle.execute()
+
+    def execute(
+        self,
+        handle: ServerGoalHandle,
+        period: Callable[[], float],
+        feedback: Callable[[ServerGoalHandle, Ticket], None],
+    ) -> Outcome | None:
+        """:func:`follow` the goal's ticket."""
+        ticket = self._tickets.pop(bytes(handle.goal_id.uuid))
+        return follow(
+            self.node, self.arm, handle, ticket, period, lambda: feedback(handle, ticket)
+        )
+
+
 def follow(
     node: Node,
     arm: ArmController,

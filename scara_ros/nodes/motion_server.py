@@ -30,7 +30,7 @@ from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.planner import MODES, plan_move, plan_waypoints
 from scara_ros.nodes.convert import joint_vector, solve_pose
-from scara_ros.nodes.goals import follow
+from scara_ros.nodes.goals import AcceptedGoals
 
 FEEDBACK_PERIOD_SEC = 0.05  # wall time between feedback messages
 
@@ -41,7 +41,7 @@ class MotionServer:
     def __init__(self, node: Node, arm: ArmController) -> None:
         self.node, self.arm = node, arm
         self.checked: dict[int, tuple] = {}  # id of an accepted request: (request, goal, plan)
-        self.tickets: dict[bytes, Ticket] = {}  # goal id: its ticket, from start to execute
+        self.accepted = AcceptedGoals(node, arm)
         group = ReentrantCallbackGroup()
         for action, name in ((MoveJoints, "move_joints"), (MoveToPose, "move_to_pose")):
             ActionServer(
@@ -109,20 +109,11 @@ class MotionServer:
             ticket = Ticket.ended(
                 Outcome(ErrorCode.INVALID_GOAL, reason, snapshot.time, snapshot.position)
             )
-        self.tickets[bytes(handle.goal_id.uuid)] = ticket
-        handle.execute()
+        self.accepted.start(handle, ticket)
 
     def execute(self, handle: ServerGoalHandle):
         """Publish feedback until the goal ends; return its result."""
-        ticket = self.tickets.pop(bytes(handle.goal_id.uuid))
-        outcome = follow(
-            self.node,
-            self.arm,
-            handle,
-            ticket,
-            lambda: FEEDBACK_PERIOD_SEC,
-            lambda: self.publish_feedback(handle, ticket),
-        )
+        outcome = self.accepted.execute(handle, lambda: FEEDBACK_PERIOD_SEC, self.publish_feedback)
         if outcome is None:
             return _result(handle, False, "the simulator is shutting down", [], 0.0)
         return _result(

@@ -40,7 +40,7 @@ from scara_ros.core.joint_trajectory import (
 )
 from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.outcome import ErrorCode, Outcome
-from scara_ros.nodes.goals import follow
+from scara_ros.nodes.goals import AcceptedGoals
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class TrajectoryController:
         self.node, self.arm = node, arm
         self.settings, self.clock_offset = settings, clock_offset
         self.checked: dict[int, tuple] = {}  # id of an accepted request: (request, goal)
-        self.tickets: dict[bytes, Ticket] = {}
+        self.accepted = AcceptedGoals(node, arm)
         name = settings().name
         ActionServer(
             node,
@@ -197,18 +197,11 @@ class TrajectoryController:
             ticket = Ticket.ended(outcome)
         else:
             ticket = self.arm.follow_joint_trajectory(goal)
-        self.tickets[bytes(handle.goal_id.uuid)] = ticket
-        handle.execute()
+        self.accepted.start(handle, ticket)
 
     def execute(self, handle: ServerGoalHandle) -> FollowJointTrajectory.Result:
-        ticket = self.tickets.pop(bytes(handle.goal_id.uuid))
-        outcome = follow(
-            self.node,
-            self.arm,
-            handle,
-            ticket,
-            lambda: 1.0 / self.settings().action_monitor_rate,
-            lambda: self.publish_feedback(handle, ticket),
+        outcome = self.accepted.execute(
+            handle, lambda: 1.0 / self.settings().action_monitor_rate, self.publish_feedback
         )
         if outcome is None:
             return FollowJointTrajectory.Result(
