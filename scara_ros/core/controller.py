@@ -394,8 +394,7 @@ class ArmController:
         refusal = self._refusal()
         if refusal:
             return refusal
-        start = self.motion.current()
-        spline = SplineTrajectory.through(start, goal.points)
+        spline = goal.spline_from(self.motion.current())
         settle = goal.goal_time if goal.goal_time > 0.0 else math.inf
         path = goal.path if goal.path.checked else None
         self._start(ticket, spline, goal.start_delay, path, goal.goal, settle, "goal_time")

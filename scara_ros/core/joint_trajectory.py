@@ -109,20 +109,16 @@ class SplineTrajectory:
             p = np.vstack([start.position, p])
             v = np.vstack([start.velocity, v]) if has_v else None
             a = np.vstack([start.acceleration, a]) if has_a else None
-        segments = [
-            _segment(
-                times[k + 1] - times[k],
-                (p[k], p[k + 1]),
-                (v[k], v[k + 1]) if has_v else None,
-                (a[k], a[k + 1]) if has_a else None,
-            )
-            for k in range(len(times) - 1)
-        ]
-        coefficients = np.array(segments).reshape(-1, _DEGREE, _DOFS)
-        if not segments:  # one point at time 0: hold it
-            coefficients = _segment(1.0, (p[0], p[0]), None, None)[np.newaxis]
-            times = np.array([0.0, 0.0])
-        return cls(times - times[0], coefficients, p[-1].copy())
+        if len(times) == 1:  # one point at time 0: hold it
+            times, p = np.array([0.0, 0.0]), np.vstack([p, p])
+            has_v = has_a = False
+        coefficients = _segment(
+            np.diff(times)[:, np.newaxis],
+            (p[:-1], p[1:]),
+            (v[:-1], v[1:]) if has_v else None,
+            (a[:-1], a[1:]) if has_a else None,
+        )
+        return cls(times, np.moveaxis(coefficients, 0, 1), p[-1].copy())
 
     @property
     def duration(self) -> float:
@@ -150,14 +146,15 @@ class SplineTrajectory:
 
 
 def _segment(
-    duration: float,
+    duration: np.ndarray,
     positions: tuple[np.ndarray, np.ndarray],
     velocities: tuple[np.ndarray, np.ndarray] | None,
     accelerations: tuple[np.ndarray, np.ndarray] | None,
 ) -> np.ndarray:
-    """(6, 4) coefficients of JTC's spline between two knots ``duration`` s apart."""
-    (p0, p1), h = positions, duration  # h: the segment length (s)
-    c = np.zeros((_DEGREE, _DOFS))
+    """(6, K, 4) coefficients of JTC's spline over K segments of ``duration`` (K, 1) s
+    between knots (K, 4) each, vectorised; a zero duration holds its first knot."""
+    (p0, p1), h = positions, np.where(duration > 0.0, duration, 1.0)  # h: the length (s)
+    c = np.zeros((_DEGREE, *np.shape(p0)))
     c[0] = p0
     if velocities is None:  # linear
         c[1] = (p1 - p0) / h
@@ -224,14 +221,22 @@ class Tolerances:
 @dataclass(frozen=True, eq=False)
 class TrajectoryGoal:
     """A checked trajectory to follow: its points, tolerances while it runs and at its end,
-    the time allowed after its end to come within them (s, 0: unlimited), and when it starts
-    relative to now (s, > 0: later)."""
+    the time allowed after its end to come within them (s, 0: unlimited), when it starts
+    relative to now (s, > 0: later), and its spline if already made."""
 
     points: TrajectoryPoints
     path: Tolerances
     goal: Tolerances
     goal_time: float
     start_delay: float = 0.0
+    planned: SplineTrajectory | None = None  # made by the caller from the reference
+    planned_from: JointSample | None = None  # ... it had then; used if it is still current
+
+    def spline_from(self, start: JointSample) -> SplineTrajectory:
+        """The spline from the reference ``start``: the one planned, if it started there."""
+        if self.planned is not None and self.planned_from is start:
+            return self.planned
+        return SplineTrajectory.through(start, self.points)
 
 
 CONTROLLER_PARAMS: tuple[ParamSpec, ...] = (

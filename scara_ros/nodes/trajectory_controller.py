@@ -33,6 +33,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from scara_ros.core.controller import ArmController, ArmSnapshot, Ticket
 from scara_ros.core.joint_trajectory import (
     ControllerSettings,
+    SplineTrajectory,
     Tolerances,
     TrajectoryGoal,
     TrajectoryPoints,
@@ -177,7 +178,9 @@ class TrajectoryController:
                 f"the trajectory ends {delay + points.times[-1]:g} s from now, beyond"
                 f" motion.max_duration = {longest:g} s",
             )
-        return TrajectoryGoal(points, path, goal, goal_time, delay)
+        start = self.arm.snapshot.reference  # plan here, not in the physics loop
+        spline = SplineTrajectory.through(start, points)
+        return TrajectoryGoal(points, path, goal, goal_time, delay, spline, start)
 
     def check_goal(self, request: FollowJointTrajectory.Goal) -> GoalResponse:
         """Accept every goal; one that cannot be followed is aborted with its error code."""
