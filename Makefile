@@ -14,7 +14,7 @@ CONTROL_MSGS_SOURCES := $(wildcard $(CONTROL_MSGS)/CMakeLists.txt $(CONTROL_MSGS
 	$(CONTROL_MSGS)/*/*.msg $(CONTROL_MSGS)/*/*.srv $(CONTROL_MSGS)/*/*.action \
 	scara_interfaces/cmake/*.cmake)
 
-.PHONY: setup test lint demo bench clean
+.PHONY: setup test lint browser demo bench clean
 setup: $(VENV)/.scara_ros
 
 $(VENV)/.requirements: requirements.txt requirements-dev.txt
@@ -53,8 +53,14 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-test: setup lint
+test: setup lint browser
 	$(BIN)/python -m pytest
+
+# Debian's Chromium for the panel's browser tests, where apt can install it (else they skip)
+browser:
+	@command -v chromium > /dev/null || apt-get install -y -qq chromium > /dev/null 2>&1 \
+		|| (apt-get update -qq && apt-get install -y -qq chromium > /dev/null 2>&1) \
+		|| echo "no Chromium could be installed: the panel's browser tests will be skipped"
 
 demo: setup
 	$(BIN)/python -m scara_ros.demo

@@ -14,6 +14,7 @@ setup(
         (f"share/{PACKAGE}/config", [*glob("config/*.yaml"), "config/fastdds.xml"]),
         (f"share/{PACKAGE}/urdf", glob("urdf/*.urdf")),
     ],
+    package_data={"scara_ros.panel": ["static/*"]},
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="scara_ros maintainers",
@@ -28,6 +29,7 @@ setup(
             "scara_paper = scara_ros.paper:main",
             "scara = scara_ros.cli:main",
             "scara_keystore = scara_ros.keystore:main",
+            "scara_panel = scara_ros.nodes.panel:main",
         ],
     },
 )

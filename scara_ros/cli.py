@@ -40,7 +40,7 @@ from scara_ros.core.model import (
 from scara_ros.core.planner import MODES
 from scara_ros.dds import use_scara_profile
 from scara_ros.nodes.params import RCLError
-from scara_ros.processes import start_nodes, stop_nodes
+from scara_ros.processes import NODES, PANEL, start_nodes, stop_nodes
 
 OK, FAILED, USAGE, NO_NODE, INTERRUPTED = 0, 1, 2, 3, 130
 DEFAULT_TIMEOUT_SEC = 3.0
@@ -404,12 +404,14 @@ def watch_state(
 # --- bringup -----------------------------------------------------------------------------------
 
 
-def start_children(params_files: Sequence[str]) -> dict[str, subprocess.Popen]:
-    """Start every node, in its own process group so a terminal's Ctrl-C reaches only us."""
+def start_children(params_files: Sequence[str], panel: bool) -> dict[str, subprocess.Popen]:
+    """Start every node (and the panel), each in its own process group so a terminal's
+    Ctrl-C reaches only us."""
     ros_args = ["--ros-args"] if params_files else []
     for path in params_files:
         ros_args += ["--params-file", path]
-    children = start_nodes(ros_args, process_group=0)
+    names = (*NODES, PANEL) if panel else NODES
+    children = start_nodes(ros_args, names, process_group=0)
     for name, child in children.items():
         print(f"started {name} (pid {child.pid}): {' '.join(child.args)}", flush=True)
     return children
@@ -437,7 +439,7 @@ def exit_description(status: int) -> str:
 def run_bringup(args: argparse.Namespace) -> int:
     """Run the nodes until SIGINT or SIGTERM (exit 0) or until one of them ends (exit 1)."""
     with signal_flag(signal.SIGINT, signal.SIGTERM) as stopping:
-        children = start_children(args.params_file)
+        children = start_children(args.params_file, args.panel)
         print("running; Ctrl-C stops every node", flush=True)
         try:
             while not stopping[0] and (exited := first_exited(children)) is None:
@@ -524,6 +526,11 @@ def build_parser() -> argparse.ArgumentParser:
     bringup.add_argument(
         "--params-file", action="append", default=[], metavar="FILE", help="ROS 2 params file"
     )
+    bringup.add_argument(
+        "--panel",
+        action="store_true",
+        help="also start the panel (scara_panel; prints its address)",
+    )
     bringup.set_defaults(run=run_bringup)
     add_ik(sub)
     add_joints(add_talking(sub, "fk", "forward kinematics: joints to tool pose", run_fk))
@@ -532,6 +539,7 @@ def build_parser() -> argparse.ArgumentParser:
     state = add_talking(sub, "state", "joint states and tool pose, live at 10 Hz", run_state)
     state.add_argument("--once", action="store_true", help="print one snapshot and exit")
     sub.add_parser("paper", help="the chapter's tables: scara_paper with the same arguments")
+    sub.add_parser("panel", help="the operator panel in the browser: scara_panel, same arguments")
     return parser
 
 
@@ -542,6 +550,11 @@ def main(argv: list[str] | None = None) -> int:
         from scara_ros import paper
 
         return paper.main(argv[1:])
+    if argv[:1] == ["panel"]:
+        from scara_ros.nodes import panel
+
+        panel.main(["scara panel", *argv[1:]])
+        return OK
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exit_:

@@ -11,12 +11,15 @@ from pathlib import Path
 from typing import Any
 
 NODES = ("scara_ik_service", "scara_jacobian", "scara_joint_simulator")
+PANEL = "scara_panel"
 
 
-def start_nodes(ros_args: Sequence[str] = (), **popen: Any) -> dict[str, subprocess.Popen]:
-    """Start every node from this interpreter's bin directory, by name; ``popen`` as Popen's."""
+def start_nodes(
+    ros_args: Sequence[str] = (), names: Sequence[str] = NODES, **popen: Any
+) -> dict[str, subprocess.Popen]:
+    """Start the nodes ``names`` from this interpreter's bin directory; ``popen`` as Popen's."""
     bin_dir = Path(sys.executable).parent
-    return {name: subprocess.Popen([str(bin_dir / name), *ros_args], **popen) for name in NODES}
+    return {name: subprocess.Popen([str(bin_dir / name), *ros_args], **popen) for name in names}
 
 
 def stop_nodes(children: Mapping[str, subprocess.Popen], timeout_sec: float) -> list[str]:

@@ -174,14 +174,33 @@ def forward_transform(model: ScaraModel, q: Any) -> np.ndarray:
 
     Rows (theta, d, a, alpha): (q1, d1, l1, 0), (q2, 0, l2, pi), (0, d3, 0, 0), (q4, d4, 0, 0).
     """
+    return reduce(np.matmul, _link_transforms(model, q))
+
+
+def link_points(model: ScaraModel, q: Any) -> np.ndarray:
+    """(..., 5, 3) points that draw the arm (m, base frame): the joint-1 axis on the floor
+    and at the shoulder height d1, the elbow, the wrist (the quill's top, at d1) and the
+    tool point, from the same D-H chain as :func:`forward_transform`."""
+    transform = None
+    origins = []
+    for link in _link_transforms(model, q):
+        transform = link if transform is None else transform @ link
+        origins.append(transform[..., :3, 3])
+    elbow, wrist, _, tool = origins
+    floor = np.zeros_like(elbow)
+    shoulder = floor.copy()
+    shoulder[..., 2] = model.d1
+    return np.stack([floor, shoulder, elbow, wrist, tool], axis=-2)
+
+
+def _link_transforms(model: ScaraModel, q: Any) -> tuple[np.ndarray, ...]:
     q1, q2, d3, q4 = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
-    links = (
+    return (
         dh_transform(q1, model.d1, model.l1, 0.0),
         dh_transform(q2, 0.0, model.l2, np.pi),
         dh_transform(np.zeros_like(d3), d3, 0.0, 0.0),
         dh_transform(q4, model.d4, 0.0, 0.0),
     )
-    return reduce(np.matmul, links)
 
 
 def forward(model: ScaraModel, q: Any) -> tuple[np.ndarray, np.ndarray]:

@@ -110,8 +110,10 @@ def run(
     args: Sequence[str] | None = None,
     params_files: Iterable[str] = DEFAULT_PARAMS_FILES,
     executor: Callable[[], Executor] = SingleThreadedExecutor,
+    serve: Callable[[Node], None] | None = None,
 ) -> None:
-    """Start a node with the default parameter files, spin it, and stop it cleanly.
+    """Start a node with the default parameter files, spin it (or hand it to ``serve``,
+    which returns when the process is to stop), and stop it cleanly.
 
     Invalid configuration ends the process with a message naming the parameter and the bound
     and a non-zero exit status.
@@ -128,7 +130,7 @@ def run(
         rclpy.try_shutdown()
         raise SystemExit(f"{argv[0]}: cannot start: {error}") from None
     try:
-        rclpy.spin(node, executor())
+        serve(node) if serve else rclpy.spin(node, executor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
