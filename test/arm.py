@@ -38,10 +38,12 @@ class Arm:
         ), "the simulator did not subscribe to its motion topics"
 
     def reset(self) -> None:
+        """Reset the arm; return once joint states of the reset arm have come."""
         assert self.ros.call(Trigger, "/scara/reset", Trigger.Request()).success
         self.wait(0.2)
         self.states.clear()
         self.wait(0.1)
+        assert self.ros.spin_until(lambda: len(self.states) >= 3, 10.0), "no /joint_states"
 
     def command_velocity(self, velocity: list[float], seconds: float) -> None:
         """Publish joint ``velocity`` every 50 ms for ``seconds``."""

@@ -1,8 +1,10 @@
-"""The simulator's executor: rclpy's MultiThreadedExecutor without its busy loop."""
+"""The simulator's executor (rclpy's MultiThreadedExecutor without its busy loop), and a
+handover of work from other threads to it."""
 
 from __future__ import annotations
 
 import time
+from collections import deque
 from collections.abc import Callable
 
 from rclpy.executors import (
@@ -12,6 +14,7 @@ from rclpy.executors import (
     ShutdownException,
     TimeoutException,
 )
+from rclpy.node import Node
 from rclpy.task import Task
 
 
@@ -54,3 +57,24 @@ def _run_queued(task: Task) -> None:
     """Run ``task`` on a pool thread (its lock keeps a second run out)."""
     task._executing = False
     task()
+
+
+class Handover:
+    """Runs functions handed over from any thread in the node's executor instead.
+
+    The physics thread must never log: an rclpy log call inspects its caller's source
+    (``inspect.getframeinfo``), tens of milliseconds the first time, which stalled
+    ``joint_states``. Its callbacks hand their work over here.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._pending: deque[Callable[[], object]] = deque()
+        self._guard = node.create_guard_condition(self._run)
+
+    def __call__(self, function: Callable[[], object]) -> None:
+        self._pending.append(function)
+        self._guard.trigger()
+
+    def _run(self) -> None:
+        while self._pending:
+            self._pending.popleft()()

@@ -42,7 +42,7 @@ from scara_ros.core.params import ConfigError, ParamSpec
 from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
 from scara_ros.core.urdf import robot_urdf
 from scara_ros.dds import LATCHED
-from scara_ros.nodes.executor import PoolExecutor
+from scara_ros.nodes.executor import Handover, PoolExecutor
 from scara_ros.nodes.motion_server import MotionServer
 from scara_ros.nodes.params import apply_live, declare, run
 from scara_ros.nodes.trajectory_controller import TrajectoryController
@@ -95,6 +95,7 @@ class JointSimulatorNode(Node):
         self.arm = ArmController(simulation, live.limits)
         self.clock_pub = None  # made and destroyed by the physics thread, after publish_clock
         self.reported = ""
+        self.handover = Handover(self)  # the physics thread never logs itself
         self.meter = RealTimeMeter(simulation.time)
         self.motion = MotionServer(self, self.arm)
         self.trajectories = TrajectoryController(
@@ -134,7 +135,8 @@ class JointSimulatorNode(Node):
             except Exception as error:
                 if not self.context.ok():
                     return  # the context shut down while publishing: the node is stopping
-                self.get_logger().error(f"publishing failed: {error}", throttle_duration_sec=1.0)
+                message = f"publishing failed: {error}"
+                self.handover(lambda text=message: self.get_logger().error(text))
             pacer.next(live.period(snapshot.paused))
 
     def stop_physics(self) -> None:
@@ -180,7 +182,9 @@ class JointSimulatorNode(Node):
         """Report on the latched status topic: a failure, or how the simulation runs."""
         failure = snapshot.failure
         if failure and failure != self.reported:
-            self.get_logger().error(f"{failure}; holding the last finite state")
+            self.handover(
+                lambda: self.get_logger().error(f"{failure}; holding the last finite state")
+            )
         self.reported = failure
         meter, target = self.meter, self.live.target_factor
         values = {

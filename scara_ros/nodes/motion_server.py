@@ -15,10 +15,12 @@ physics loop, so no trajectory stalls it) and hands one command to the
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -30,6 +32,7 @@ from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.planner import MODES, plan_move, plan_waypoints
 from scara_ros.nodes.convert import joint_vector, solve_pose
+from scara_ros.nodes.executor import Handover
 from scara_ros.nodes.goals import AcceptedGoals
 
 FEEDBACK_PERIOD_SEC = 0.05  # wall time between feedback messages
@@ -42,6 +45,8 @@ class MotionServer:
         self.node, self.arm = node, arm
         self.checked: dict[int, tuple] = {}  # id of an accepted request: (request, goal, plan)
         self.accepted = AcceptedGoals(node, arm)
+        self.handover = Handover(node)  # logs of the physics thread's callbacks
+        self.planning = ThreadPoolExecutor(1, thread_name_prefix="planning")  # trajectories
         group = ReentrantCallbackGroup()
         for action, name in ((MoveJoints, "move_joints"), (MoveToPose, "move_to_pose")):
             ActionServer(
@@ -54,13 +59,7 @@ class MotionServer:
                 cancel_callback=lambda _: CancelResponse.ACCEPT,
                 callback_group=group,
             )
-        node.create_subscription(  # its own group: a long trajectory never delays a service
-            JointTrajectory,
-            "scara/joint_trajectory",
-            self.on_trajectory,
-            10,
-            callback_group=MutuallyExclusiveCallbackGroup(),
-        )
+        node.create_subscription(JointTrajectory, "scara/joint_trajectory", self.on_trajectory, 10)
         node.create_subscription(JointState, "scara/joint_velocity_cmd", self.on_velocity, 10)
 
     # --- goals -------------------------------------------------------------------------------
@@ -152,12 +151,18 @@ class MotionServer:
             return
         waypoints = np.array(waypoints)[:, order]
         times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
+        self.planning.submit(self._plan_trajectory, snapshot, waypoints, times)
+
+    def _plan_trajectory(self, snapshot: ArmSnapshot, waypoints: np.ndarray, times: list) -> None:
+        """Plan on the planning thread (not an executor callback: a callback that runs long
+        makes rclpy's executor rebuild its wait set over and over); hand the plan over."""
         result = plan_waypoints(snapshot.limits, snapshot.reference, waypoints, times)
         if not result.success:
-            self._warn_trajectory(result.reason)
+            self.handover(lambda: self._warn_trajectory(result.reason))
             return
         ticket = self.arm.follow_trajectory(Planned(result, snapshot.reference), times)
-        ticket.then(lambda outcome: self._report_trajectory(outcome, len(waypoints)))
+        count = len(waypoints)
+        ticket.then(lambda outcome: self.handover(lambda: self._report_trajectory(outcome, count)))
 
     def _report_trajectory(self, outcome: Outcome, count: int) -> None:
         if not outcome.success:
@@ -181,7 +186,11 @@ class MotionServer:
             self._warn_velocity(problem)
             return
         ticket = self.arm.command_velocity(velocity[order])
-        ticket.then(lambda outcome: outcome.success or self._warn_velocity(outcome.reason))
+        ticket.then(
+            lambda outcome: (
+                outcome.success or self.handover(lambda: self._warn_velocity(outcome.reason))
+            )
+        )
 
     def _warn_velocity(self, reason: str) -> None:
         self.node.get_logger().warn(
