@@ -43,7 +43,7 @@ $(VENV)/.control_msgs: $(VENV)/.requirements $(CONTROL_MSGS_SOURCES)
 	touch $@
 
 $(VENV)/.scara_ros: $(VENV)/.scara_interfaces $(VENV)/.control_msgs setup.py setup.cfg package.xml resource/scara_ros \
-		$(wildcard config/* urdf/*) $(shell find scara_ros -name "*.py")
+		$(wildcard config/* urdf/*) $(shell find scara_ros -type f -not -path "*__pycache__*")
 	rm -rf build/lib  # setuptools would reinstall stale copies of deleted modules
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps \
 		--no-build-isolation .

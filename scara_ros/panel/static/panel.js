@@ -35,7 +35,9 @@ function onState(state) {
   panel.state = state;
   const now = performance.now() / 1000;
   if (state.q) {
-    panel.history.push({ t: now, q: state.q, qd: state.qd });
+    panel.history.push({
+      t: now, q: state.q, qd: state.qd, w: [state.manipulability || 0], singular: state.singular,
+    });
     panel.trail.push(state.tool);
     if (panel.trail.length > 600) panel.trail.shift();
   }
@@ -154,6 +156,24 @@ function plot(id, key) {
   }
 }
 
+function plotManipulability() {
+  const canvas = document.getElementById("manipulability"), context = canvas.getContext("2d");
+  context.clearRect(0, 0, canvas.width, canvas.height);
+  const history = panel.history;
+  if (history.length < 2) return;
+  const now = history[history.length - 1].t;
+  const top = Math.max(1e-3, ...history.map((h) => h.w[0]));
+  history.slice(1).forEach((h, i) => {
+    const before = history[i];
+    context.strokeStyle = h.singular ? "#d00" : "#333";
+    context.beginPath();
+    context.moveTo(canvas.width * (1 - (now - before.t) / HISTORY_SEC),
+      canvas.height * (1 - before.w[0] / top));
+    context.lineTo(canvas.width * (1 - (now - h.t) / HISTORY_SEC), canvas.height * (1 - h.w[0] / top));
+    context.stroke();
+  });
+}
+
 function frame() {
   const state = panel.state;
   if (state && state.stamp && state.stamp !== drawnStamp) {
@@ -165,6 +185,7 @@ function frame() {
   drawSide();
   plot("positions", "q");
   plot("velocities", "qd");
+  plotManipulability();
   panel.frames += 1;
   requestAnimationFrame(frame);
 }
