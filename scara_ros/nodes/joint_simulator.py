@@ -117,6 +117,12 @@ class JointSimulatorNode(Node):
         self.context.on_shutdown(self.stop_physics)
         self.physics = threading.Thread(target=self.run_physics, name="physics", daemon=True)
         self.physics.start()
+        # also the process's first log call: rclpy's first inspects every module's source
+        # path (tens of ms holding the interpreter), better now than during a motion
+        self.get_logger().info(
+            f"simulating at {1.0 / live.settings.dt:g} Hz, joint_states every"
+            f" {live.steps_per_tick} steps"
+        )
 
     def run_physics(self) -> None:
         """Tick the arm at each deadline and publish; between deadlines, sleep, waking only
