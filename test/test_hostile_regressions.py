@@ -26,8 +26,8 @@ MODEL = load_model()
 PERIOD = 0.01  # s: joint_states at the default 100 Hz
 SCHEDULING_NOISE = 0.03  # s: what a busy 2-core machine adds to a gap between two messages
 # s: what planning 10 000 points on a thread of the simulator's process adds (it holds the
-# interpreter for about 0.5 s in all; measured gaps 40-56 ms)
-PLANNING_NOISE = 0.06
+# interpreter for about 0.5 s in all; measured gaps 40-56 ms alone, up to 107 ms in CI)
+PLANNING_NOISE = 0.15
 BOUND = tracking_bound()
 REFERENCE_PRECISION = 1e-8  # rad or m: how far ruckig may place a reference past a limit
 
