@@ -265,20 +265,22 @@ class GoalWatch:
         return time.monotonic() - self.last_heard
 
 
-def wait_for_result(ros: Ros, client: ActionClient, handle: Any, watch: GoalWatch) -> Any:
-    """The goal's result response; on Ctrl-C cancel it and raise CliError (exit 130).
+def wait_for_result(
+    ros: Ros, client: ActionClient, handle: Any, watch: GoalWatch, interrupted: list[bool]
+) -> Any:
+    """The goal's result response; on Ctrl-C (``interrupted[0]``, set even before the goal was
+    accepted) cancel it and raise CliError (exit 130).
 
     A server that leaves the graph, or sends no feedback for SILENCE_SEC, raises CliError
     (exit 3).
     """
     future = handle.get_result_async()
-    with signal_flag(signal.SIGINT) as interrupted:
-        while not future.done():
-            if interrupted[0]:
-                cancel_goal(ros, handle, future)
-            if not client.server_is_ready() or watch.silent_for() > SILENCE_SEC:
-                raise CliError("lost the action server: the goal's outcome is unknown", NO_NODE)
-            ros.spin_once()
+    while not future.done():
+        if interrupted[0]:
+            cancel_goal(ros, handle, future)
+        if not client.server_is_ready() or watch.silent_for() > SILENCE_SEC:
+            raise CliError("lost the action server: the goal's outcome is unknown", NO_NODE)
+        ros.spin_once()
     return future.result()
 
 
@@ -319,15 +321,17 @@ def run_move(args: argparse.Namespace) -> int:
             request = ik_request(args.pose, args.yaw, args.elbow)
             refused(ros.call(SolveIK, "/scara/solve_ik", request))
         watch = GoalWatch()
-        sent = client.send_goal_async(goal, feedback_callback=watch.on_feedback)
-        if not spin_until_done(ros.executor, sent, ros.timeout):
-            raise CliError(f"{name} did not answer the goal within {ros.timeout:g} s", NO_NODE)
-        if not sent.result().accepted:
-            raise CliError(f"{name} rejected the goal{rejection_reason(args)}")
-        try:
-            response = wait_for_result(ros, client, sent.result(), watch)
-        finally:
-            print(file=sys.stderr)
+        # Feedback (and the user's Ctrl-C after seeing it) can come before the acceptance.
+        with signal_flag(signal.SIGINT) as interrupted:
+            sent = client.send_goal_async(goal, feedback_callback=watch.on_feedback)
+            if not spin_until_done(ros.executor, sent, ros.timeout):
+                raise CliError(f"{name} did not answer the goal within {ros.timeout:g} s", NO_NODE)
+            if not sent.result().accepted:
+                raise CliError(f"{name} rejected the goal{rejection_reason(args)}")
+            try:
+                response = wait_for_result(ros, client, sent.result(), watch, interrupted)
+            finally:
+                print(file=sys.stderr)
     return report_result(args, response)
 
 

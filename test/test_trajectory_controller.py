@@ -269,7 +269,8 @@ def test_a_move_joints_goal_and_a_trajectory_goal_preempt_each_other(jtc):
     times, p, v, a = moveit_like(duration=3.0)
     trajectory_goal = jtc.send(trajectory(times, p, v, a))
     jtc.arm.wait(0.5)
-    move = jtc.arm.send(jtc.arm.move_joints, MoveJoints.Goal(positions=[0.2, 0.9, 0.05, 0.3]))
+    slow_move = MoveJoints.Goal(positions=[0.2, 0.9, 0.05, 0.3], velocity_scaling=0.1)
+    move = jtc.arm.send(jtc.arm.move_joints, slow_move)  # seconds long: still moving below
     preempted = jtc.outcome(trajectory_goal)
     assert preempted.status == STATUS_ABORTED
     assert preempted.result.error_string == "preempted by a newer goal"
