@@ -25,9 +25,9 @@ from scara_ros.core.model import JOINT_NAMES, load_model
 MODEL = load_model()
 PERIOD = 0.01  # s: joint_states at the default 100 Hz
 SCHEDULING_NOISE = 0.03  # s: what a busy 2-core machine adds to a gap between two messages
-# s: what planning 10 000 points on a thread of the simulator's process adds (it holds the
-# interpreter for about 0.5 s in all; measured gaps 40-56 ms alone, up to 107 ms in CI)
-PLANNING_NOISE = 0.15
+# s: what taking and planning 10 000 points on other threads of the simulator's process adds
+# (measured gaps 18-26 ms in all, alone)
+PLANNING_NOISE = 0.03
 BOUND = tracking_bound()
 REFERENCE_PRECISION = 1e-8  # rad or m: how far ruckig may place a reference past a limit
 

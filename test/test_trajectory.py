@@ -497,7 +497,7 @@ def test_a_restarted_waypoint_plan_equals_one_planned_from_there(
     stale = plan_waypoints(LIMITS, REST, waypoints, times)
     fresh = plan_waypoints(LIMITS, current, waypoints, times)
     assume(stale.success and fresh.success)
-    restarted = Planner(LIMITS).restart(stale.plan, current, times)
+    restarted = Planner(LIMITS).restart(stale, current, times)
     assert restarted.success
     samples = np.linspace(0.0, fresh.plan.duration, 400)
     np.testing.assert_allclose(

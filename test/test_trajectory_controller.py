@@ -25,6 +25,7 @@ CONTROLLER = "/scara_arm_controller"
 Result = FollowJointTrajectory.Result
 START = np.array([0.0, 0.5, 0.0, 0.0])  # the configured initial positions
 TARGET = np.array([0.6, 1.1, 0.1, -0.5])
+STATE_PUBLISH_RATE = 50.0  # Hz, config/controller.yaml
 STATUS_ABORTED, STATUS_CANCELED = 6, 5  # action_msgs/GoalStatus
 
 
@@ -134,6 +135,17 @@ def test_controller_state_agrees_with_joint_states_at_rest(jtc):
     np.testing.assert_allclose(state.reference.positions, START, atol=1e-9)
     np.testing.assert_allclose(state.error.positions, START - np.array(joints.position), atol=1e-9)
     assert list(state.joint_names) == list(JOINT_NAMES) and state.speed_scaling_factor == 1.0
+
+
+def test_controller_state_comes_at_its_rate_stamped_like_the_joint_states(jtc):
+    jtc.arm.wait(0.2)
+    jtc.states.clear()
+    jtc.arm.wait(2.0)
+    stamps = np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in jtc.states])
+    rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+    assert rate == pytest.approx(STATE_PUBLISH_RATE, rel=0.05)
+    joint_stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for m in jtc.arm.states}
+    assert (jtc.states[-1].header.stamp.sec, jtc.states[-1].header.stamp.nanosec) in joint_stamps
 
 
 def test_a_partial_goal_needs_allow_partial_joints_goal_and_then_the_others_hold(jtc, ros_client):

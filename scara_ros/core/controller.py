@@ -435,7 +435,7 @@ class ArmController:
             return refusal
         current, result = self.motion.current(), planned.result
         if planned.start is not current:
-            result = planner_for(self.limits).restart(result.plan, current, times)
+            result = planner_for(self.limits).restart(result, current, times)
         if not result.success:
             return self._outcome(result.code, result.reason)
         self._preempt("a joint_trajectory")

@@ -212,36 +212,47 @@ class Planner:
 
     def restart(
         self,
-        plan: Plan,
+        stale: PlanResult,
         current: JointSample,
         times_from_start: Sequence[float] | None = None,
         velocity_scaling: float = 1.0,
     ) -> PlanResult:
-        """The waypoint ``plan`` (of :meth:`waypoints`, same arguments) as if planned from
-        ``current`` instead: its first segment planned anew, and each later one shifted in
+        """The waypoint plan ``stale`` (of :meth:`waypoints`, same arguments) as if planned
+        from ``current`` instead: its first segment planned anew, and each later one shifted in
         time where that is exact, planned anew where not, until the timing is as before.
 
         A late segment lasts as long as its limits need wherever it starts, so a shift keeps
         it exact; a plan whose points are all late or all on time costs one or two ruckig
-        calculations, however many waypoints it has.
+        calculations and no work per later waypoint, however many it has.
         """
-        times = times_from_start
+        times, plan = times_from_start, stale.plan
         try:
             start = self._start(current, velocity_scaling)
             first = plan.segments[0].final.tolist()
             segments = [self._reach(start, first, 0.0, None if times is None else times[0])]
-            for index, stale in enumerate(plan.segments[1:], start=1):
+            for index, old in enumerate(plan.segments[1:], start=1):
                 clock = segments[-1].end_time
-                if abs(clock - stale.start_time) <= _LATE_SLACK:  # in step again
-                    segments += plan.segments[index:]
-                    break
+                if abs(clock - old.start_time) <= _LATE_SLACK:  # in step again
+                    return self._rejoined(stale, segments, times)
                 requested = None if times is None else times[index]
                 previous = plan.segments[index - 1].final.tolist()
-                segments.append(self._retimed(stale, previous, clock, requested))
+                segments.append(self._retimed(old, previous, clock, requested))
             self._check_duration(segments[-1].end_time)
         except RefusedError as refusal:
             return PlanResult(False, str(refusal), None)
         return PlanResult(True, "", Plan(tuple(segments)), _late_waypoints(segments, times))
+
+    def _rejoined(
+        self, stale: PlanResult, head: list[Segment], times: Sequence[float] | None
+    ) -> PlanResult:
+        """``stale`` with its first len(``head``) segments replaced by ``head``, which ends in
+        step with the rest: the rest and its late waypoints are kept as they are."""
+        kept = len(head)
+        late_head = _late_waypoints(head, None if times is None else times[:kept])
+        late = stale.late
+        late_after = next((i for i, w in enumerate(late) if w.index >= kept), len(late))
+        segments = head + list(stale.plan.segments[kept:])
+        return PlanResult(True, "", Plan(tuple(segments)), late_head + late[late_after:])
 
     def _retimed(
         self, stale: Segment, previous: list[float], clock: float, requested: float | None

@@ -15,6 +15,7 @@ interfaces (:mod:`scara_ros.nodes.motion_server`); with none the arm holds its p
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from array import array
@@ -73,6 +74,9 @@ SIMULATOR_PARAMS = (
 PARAMS_FILES = ("arm.yaml", "dynamics.yaml", "simulator.yaml", "motion.yaml", "controller.yaml")
 SLIP_FRACTION = 0.9  # an achieved real-time factor below this share of the target: behind
 ANSWER_TIMEOUT_SEC = 5.0  # wall s a service waits for the physics loop to apply its command
+# s: how long a thread may hold the interpreter while another waits for it (Python's default
+# is 5 ms); the physics thread wakes at its deadlines and must not wait behind a busy thread
+GIL_SWITCH_INTERVAL = 0.001
 
 
 class JointSimulatorNode(Node):
@@ -134,6 +138,7 @@ class JointSimulatorNode(Node):
             snapshot = self.arm.tick(live.steps_per_tick)
             try:
                 self.publish_state(snapshot, live.publish_clock)
+                self.trajectories.publish_state(snapshot, self.state_msg.header.stamp)
                 if self.meter.update(snapshot.time, pacer.deadline) or (
                     snapshot.failure != self.reported
                 ):
@@ -326,6 +331,7 @@ def executor() -> PoolExecutor:
 
 
 def main(args: list[str] | None = None) -> None:
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)
     run(JointSimulatorNode, args, params_files=PARAMS_FILES, executor=executor)
 
 

@@ -8,6 +8,7 @@ one that ``--params-file`` accepts.
 
 from __future__ import annotations
 
+import gc
 import math
 import sys
 from collections.abc import Callable, Iterable, Sequence
@@ -123,6 +124,7 @@ def run(
         use_scara_profile()
         rclpy.init(args=with_default_params(argv, params_files))
         node = make_node()
+        gc.freeze()  # what start made lives on: spare each full collection from walking it
     except (ConfigError, InvalidParameterValueException) as error:
         rclpy.try_shutdown()
         raise SystemExit(f"{argv[0]}: invalid configuration: {error}") from None

@@ -92,7 +92,7 @@ class TrajectoryController:
             JointTrajectoryControllerState, f"{name}/controller_state", 10
         )
         node.create_service(QueryTrajectoryState, f"{name}/query_state", self.query_state)
-        node.create_timer(1.0 / settings().state_publish_rate, self.publish_state)
+        self.state_slot = -1  # the last published stamp in units of the state period
 
     # --- goals -------------------------------------------------------------------------------
 
@@ -240,8 +240,16 @@ class TrajectoryController:
             return
         self.arm.follow_joint_trajectory(goal)
 
-    def publish_state(self) -> None:
-        snapshot = self.arm.snapshot
+    def publish_state(self, snapshot: ArmSnapshot, stamp: Time) -> None:
+        """Publish controller_state, stamped ``stamp``, if one is due (state_publish_rate).
+
+        Called by the physics thread with each joint state, so at most at their rate: a timer
+        would wake the executor, whose wait-set rebuild costs more than the message.
+        """
+        slot = (stamp.sec * 10**9 + stamp.nanosec) * self.settings().state_publish_rate // 10**9
+        if slot == self.state_slot:
+            return
+        self.state_slot = slot
         reference, feedback, error = _points(snapshot)
         state = JointTrajectoryControllerState(
             joint_names=list(JOINT_NAMES),
@@ -251,7 +259,7 @@ class TrajectoryController:
             output=JointTrajectoryPoint(effort=list(snapshot.effort)),
             speed_scaling_factor=1.0,
         )
-        state.header.stamp = self.node.get_clock().now().to_msg()
+        state.header.stamp = stamp
         self.state_pub.publish(state)
 
     def query_state(
