@@ -16,6 +16,7 @@ other motion of the arm and is preempted by it; cancel brakes to rest within the
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -93,6 +94,9 @@ class TrajectoryController:
         )
         node.create_service(QueryTrajectoryState, f"{name}/query_state", self.query_state)
         self.state_slot = -1  # the last published stamp in units of the state period
+        self.state_msg = JointTrajectoryControllerState(  # refilled by the physics thread
+            joint_names=list(JOINT_NAMES), speed_scaling_factor=1.0
+        )
 
     # --- goals -------------------------------------------------------------------------------
 
@@ -250,15 +254,9 @@ class TrajectoryController:
         if slot == self.state_slot:
             return
         self.state_slot = slot
-        reference, feedback, error = _points(snapshot)
-        state = JointTrajectoryControllerState(
-            joint_names=list(JOINT_NAMES),
-            reference=reference,
-            feedback=feedback,
-            error=error,
-            output=JointTrajectoryPoint(effort=list(snapshot.effort)),
-            speed_scaling_factor=1.0,
-        )
+        state = self.state_msg
+        _fill_points((state.reference, state.feedback, state.error), snapshot)
+        state.output.effort = array("d", snapshot.effort)
         state.header.stamp = stamp
         self.state_pub.publish(state)
 
@@ -332,20 +330,25 @@ def _tolerances(given, default: Tolerances) -> Tolerances | Refusal:
 
 def _points(snapshot: ArmSnapshot) -> tuple[JointTrajectoryPoint, ...]:
     """Reference, arm and error (reference - arm) as trajectory points."""
-    reference = snapshot.reference
+    points = (JointTrajectoryPoint(), JointTrajectoryPoint(), JointTrajectoryPoint())
+    _fill_points(points, snapshot)
+    return points
+
+
+def _fill_points(points: tuple[JointTrajectoryPoint, ...], snapshot: ArmSnapshot) -> None:
+    """Refill (reference, arm, error) points from ``snapshot``."""
+    reference, feedback, error = points
+    want = snapshot.reference
     q, qd = np.array(snapshot.position), np.array(snapshot.velocity)
-    return (
-        JointTrajectoryPoint(
-            positions=reference.position.tolist(),
-            velocities=reference.velocity.tolist(),
-            accelerations=reference.acceleration.tolist(),
-        ),
-        JointTrajectoryPoint(positions=q.tolist(), velocities=qd.tolist()),
-        JointTrajectoryPoint(
-            positions=(reference.position - q).tolist(),
-            velocities=(reference.velocity - qd).tolist(),
-        ),
-    )
+    _fill(reference, want.position, want.velocity, want.acceleration)
+    _fill(feedback, q, qd)
+    _fill(error, want.position - q, want.velocity - qd)
+
+
+def _fill(point: JointTrajectoryPoint, *values: np.ndarray) -> None:
+    """Set the point's positions, velocities and accelerations, as many as given."""
+    for field, value in zip(("positions", "velocities", "accelerations"), values, strict=False):
+        setattr(point, field, array("d", value))
 
 
 def _seconds(value: Duration | Time) -> float:
