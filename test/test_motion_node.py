@@ -152,6 +152,39 @@ def test_joint_trajectory_topic_passes_its_points(arm):
     np.testing.assert_allclose(seen[-1], points[-1], atol=TOLERANCE)
 
 
+def smooth_trajectory(start, target, duration: float, period: float = 0.02) -> JointTrajectory:
+    """Points every ``period`` s on a smoothstep path from ``start`` to ``target``."""
+    times = np.arange(period, duration + period / 2, period)
+    tau = times / duration
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+    path = np.add(start, np.outer(s, np.subtract(target, start)))
+    for t, positions in zip(times, path, strict=True):
+        seconds = int(t)
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=positions.tolist(),
+                time_from_start=Duration(sec=seconds, nanosec=round((t - seconds) * 1e9)),
+            )
+        )
+    return msg
+
+
+def test_a_dense_joint_trajectory_is_followed_without_stopping_at_its_points(arm):
+    arm.reset()
+    start, target = arm.positions()[-1], [0.6, 0.9, 0.1, -0.3]
+    arm.states.clear()
+    arm.trajectory.publish(smooth_trajectory(start, target, duration=1.5))
+    arm.wait(2.5)
+    speed = arm.velocities()[:, 0]
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in arm.states])
+    moving = np.flatnonzero(np.abs(speed) > 1e-3)
+    assert 1.4 < stamps[moving[-1]] - stamps[moving[0]] < 1.6  # on time
+    middle = (stamps > stamps[moving[0]] + 0.4) & (stamps < stamps[moving[-1]] - 0.4)
+    assert speed[middle].min() > 0.2  # peak 0.75 rad/s: no stop at the 75 points
+    np.testing.assert_allclose(arm.positions()[-1], target, atol=TOLERANCE)
+
+
 def test_joint_velocity_commands_are_followed_then_the_arm_stops(arm):
     arm.reset()
     arm.command_velocity([0.5, 0.0, 0.0, 0.0], 0.6)

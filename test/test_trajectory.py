@@ -20,7 +20,13 @@ from scara_ros.core.limits import (
 )
 from scara_ros.core.params import ConfigError, config_path, load_params_file
 from scara_ros.core.plan import Plan
-from scara_ros.core.planner import Planner, plan_move, plan_waypoints, planner_for
+from scara_ros.core.planner import (
+    Planner,
+    plan_move,
+    plan_waypoints,
+    planner_for,
+    waypoint_states,
+)
 from scara_ros.core.sample import JointSample
 from scara_ros.core.velocity_follower import VelocityFollower
 
@@ -368,7 +374,7 @@ def test_velocity_scaling_helper_maps_zero_to_one_and_refuses_the_rest() -> None
     factors=st.lists(st.floats(0.3, 2.0), min_size=4, max_size=4),
 )
 @settings(max_examples=50, deadline=None)
-def test_waypoints_are_passed_at_rest_on_time_or_reported_late(
+def test_waypoints_are_passed_with_their_velocities_on_time_or_reported_late(
     current: JointSample, waypoints: list[np.ndarray], factors: list[float]
 ) -> None:
     untimed = plan_waypoints(LIMITS, current, waypoints)
@@ -379,17 +385,23 @@ def test_waypoints_are_passed_at_rest_on_time_or_reported_late(
     )
     result = plan_waypoints(LIMITS, current, waypoints, requested)
     assert result.success, result.reason
-    plan, arrival, late = result.plan, 0.0, []
+    plan = result.plan
     assert_within_limits(plan)
     assert_state(plan.sample(0.0), current)
-    for index, (segment, waypoint) in enumerate(zip(plan.segments, waypoints, strict=True)):
-        assert_state(
-            plan.sample(segment.end_time), JointSample.at_rest(waypoint), RUCKIG_PRECISION
-        )
-        arrival = max(requested[index], arrival + needed[index])
-        assert segment.end_time == pytest.approx(arrival, abs=1e-9)
-        if arrival > requested[index] + 1e-9:
+    velocities, accelerations = waypoint_states(
+        waypoints, requested, LIMITS.max_velocity, LIMITS.max_acceleration
+    )
+    late = []
+    for index, segment in enumerate(plan.segments):
+        _, velocity, acceleration = segment.final_state
+        estimated = (tuple(velocities[index]), tuple(accelerations[index]))
+        assert (velocity, acceleration) in (estimated, ((0.0,) * 4, (0.0,) * 4))
+        passed = JointSample(waypoints[index], np.array(velocity), np.array(acceleration))
+        assert_state(plan.sample(segment.end_time), passed, RUCKIG_PRECISION)
+        assert segment.end_time >= requested[index] - 1e-9
+        if segment.end_time > requested[index] + 1e-9:
             late.append(index)
+    assert plan.segments[-1].final_velocity == (0.0,) * 4  # at rest at the last
     assert [w.index for w in result.late] == late
     for entry in result.late:
         assert entry.requested_time == requested[entry.index]
@@ -397,6 +409,75 @@ def test_waypoints_are_passed_at_rest_on_time_or_reported_late(
             plan.segments[entry.index].end_time - entry.requested_time
         )
         assert entry.delay > 0
+
+
+@given(current=moving_states(), waypoints=st.lists(positions(), min_size=1, max_size=4))
+@settings(max_examples=30, deadline=None)
+def test_untimed_waypoints_are_passed_at_rest(
+    current: JointSample, waypoints: list[np.ndarray]
+) -> None:
+    result = plan_waypoints(LIMITS, current, waypoints)
+    assume(result.success)
+    for segment, waypoint in zip(result.plan.segments, waypoints, strict=True):
+        at_rest = JointSample.at_rest(waypoint)
+        assert_state(result.plan.sample(segment.end_time), at_rest, RUCKIG_PRECISION)
+
+
+def test_waypoint_states_follow_the_path_and_stop_where_a_joint_turns() -> None:
+    waypoints = [[0.0, 0.0, 0.0, 0.0], [0.1, 0.1, 0.1, 0.0], [0.3, 0.0, 0.11, 0.0]]
+    waypoints.append([0.6, 0.4, 0.4, 0.4])
+    times = [0.0, 1.0, 2.0, 3.0]
+    velocities, accelerations = waypoint_states(waypoints, times, [0.15, 1, 1, 1], [9, 9, 9, 0.01])
+    assert not velocities[[0, -1]].any() and not accelerations[[0, -1]].any()
+    np.testing.assert_allclose(velocities[1], [0.1333333333, 0.0, 2 * 0.1 * 0.01 / 0.11, 0])
+    np.testing.assert_allclose(velocities[2], [0.15, 0.0, 2 * 0.01 * 0.29 / 0.3, 0.0])  # 0.24
+    np.testing.assert_allclose(accelerations[1], (velocities[2] - velocities[0]) / 2.0)
+    np.testing.assert_allclose(accelerations[2, :3], (velocities[3] - velocities[1])[:3] / 2.0)
+    assert accelerations[2, 3] == 0.0
+
+
+def test_a_dense_timed_path_is_followed_without_stopping_on_time() -> None:
+    times = 0.02 * np.arange(1, 101)
+    tau = times / times[-1]
+    waypoints = np.zeros((100, 4)) + REST.position
+    waypoints[:, 0] = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)  # 0 to 1 rad in 2 s, smooth
+    result = plan_waypoints(LIMITS, REST, waypoints, times)
+    assert result.success
+    assert all(w.delay < 0.005 for w in result.late)  # ruckig's jerk limit at the start
+    plan = result.plan
+    assert plan.duration == pytest.approx(times[-1], abs=1e-9)
+    assert_within_limits(plan)
+    inner = np.linspace(0.1, times[-1] - 0.1, 500)
+    speed = plan.sample_many(inner).velocity[:, 0]
+    tau = inner / times[-1]
+    path_speed = 30.0 * tau**2 * (1.0 - tau) ** 2 / times[-1]  # peak 0.94 rad/s
+    assert speed.min() > 0.0  # never at rest between points
+    np.testing.assert_allclose(speed, path_speed, atol=0.01)
+    np.testing.assert_allclose(plan.sample_many(times[5:]).position, waypoints[5:], atol=1e-8)
+
+
+def test_given_waypoint_velocities_are_used_and_checked() -> None:
+    waypoints = [[0.2, 0.5, 0.1, 0.0], [0.4, 0.5, 0.1, 0.0], [0.6, 0.5, 0.1, 0.0]]
+    velocities = [[0.0] * 4, [0.3, 0.0, 0.0, 0.0], [0.0] * 4]
+    result = plan_waypoints(LIMITS, REST, waypoints, [1.0, 2.0, 3.0], velocities=velocities)
+    assert result.success
+    assert result.plan.sample(2.0).velocity[0] == pytest.approx(0.3, abs=1e-8)
+    too_fast = [[0.0] * 4, [9.0, 0.0, 0.0, 0.0], [0.0] * 4]
+    refused = plan_waypoints(LIMITS, REST, waypoints, [1.0, 2.0, 3.0], velocities=too_fast)
+    assert "waypoint 1: joint1 velocity 9 per s is beyond its limit of 2.6" in refused.reason
+    moving_at_the_end = [[0.0] * 4, [0.0] * 4, [0.1, 0.0, 0.0, 0.0]]
+    refused = plan_waypoints(LIMITS, REST, waypoints, None, velocities=moving_at_the_end)
+    assert "waypoint 2: the last velocities must be 0" in refused.reason
+
+
+def test_a_waypoint_velocity_that_would_leave_the_limits_is_dropped_there() -> None:
+    upper = LIMITS.upper[2]  # the quill's
+    waypoints = [[0.0, 0.5, upper - 0.02, 0.0], [0.0, 0.5, upper - 1e-4, 0.0], [0.0] * 4]
+    velocities = [[0.0] * 4, [0.0, 0.0, 0.5, 0.0], [0.0] * 4]  # full speed just short of it
+    result = plan_waypoints(LIMITS, REST, waypoints, [1.0, 2.0, 4.0], velocities=velocities)
+    assert result.success, result.reason
+    assert result.plan.segments[1].final_velocity == (0.0,) * 4
+    assert_within_limits(result.plan)
 
 
 def test_feasible_times_are_kept_exactly() -> None:

@@ -15,7 +15,7 @@ import numpy as np
 import ruckig
 
 from scara_ros.core.outcome import ErrorCode
-from scara_ros.core.ruckig_calls import DOFS
+from scara_ros.core.ruckig_calls import DOFS, ZEROS, RuckigState
 from scara_ros.core.sample import JointSample
 
 ALL_JOINTS = -1  # Segment.active_joint when every joint may move
@@ -24,9 +24,10 @@ ALL_JOINTS = -1  # Segment.active_joint when every joint may move
 class Segment(NamedTuple):
     """One ruckig trajectory of a plan, from plan time ``start_time`` for ``duration`` (s).
 
-    It ends at rest at ``final`` (rad, rad, m, rad). ``trajectory`` is ruckig's, in segment
-    time; ``active_joint`` is -1 when every joint follows it, or 1-4 when only that joint
-    does and the others rest at ``final``.
+    It ends at ``final`` (rad, rad, m, rad) with ``final_velocity`` and
+    ``final_acceleration`` (per s and s^2: at rest, except where a plan passes a waypoint).
+    ``trajectory`` is ruckig's, in segment time; ``active_joint`` is -1 when every joint
+    follows it, or 1-4 when only that joint does and the others rest at ``final``.
     """
 
     start_time: float
@@ -34,11 +35,22 @@ class Segment(NamedTuple):
     active_joint: int
     final: np.ndarray
     trajectory: ruckig.Trajectory
+    final_velocity: tuple[float, ...] = ZEROS
+    final_acceleration: tuple[float, ...] = ZEROS
 
     @property
     def end_time(self) -> float:
         """Plan time (s) at which the segment ends."""
         return self.start_time + self.duration
+
+    @property
+    def final_state(self) -> RuckigState:
+        """Where the segment ends: position, velocity, acceleration."""
+        return RuckigState(self.final.tolist(), self.final_velocity, self.final_acceleration)
+
+    def ends_like(self, other: Segment) -> bool:
+        """True if both segments end in the same state, to the bit."""
+        return self.final_state == other.final_state
 
 
 @dataclass(frozen=True, eq=False)

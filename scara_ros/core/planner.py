@@ -13,9 +13,13 @@ jerk is piecewise constant; a velocity above a scaled limit at t = 0 is braked d
   joint takes its own time-optimal move. If the arm is moving, a first segment brakes every
   joint to rest as fast as its limits allow (active joint -1), then the sequence starts
   from where the arm stopped.
-- waypoints: segment k runs from waypoint k-1 to waypoint k, through which the arm passes at
-  rest; a requested time from start stretches the segment to arrive then (ruckig's
-  ``minimum_duration``), or, if the limits need longer, the waypoint is reported late.
+- waypoints: segment k runs from waypoint k-1 to waypoint k, which the arm passes with a
+  velocity and an acceleration (estimated from the requested times by
+  :func:`waypoint_states`, from velocities if given; at rest where there are no times, and
+  at the first and last waypoint); a requested time from start stretches the segment to
+  arrive then (ruckig's ``minimum_duration``), or, if the limits need longer, the waypoint
+  is reported late. A waypoint state with which a segment would leave the joint limits on
+  its way is dropped: the arm passes that waypoint at rest.
 
 Each segment brings its joints to within ruckig's precision (1e-8 rad or m, 1e-8 per s) of
 its goal, so a goal on a limit may be passed by that much; the next segment starts exactly
@@ -126,6 +130,65 @@ def _late_waypoints(
     )
 
 
+def waypoint_states(
+    waypoints: Any,
+    times: Any,
+    max_velocity: Any,
+    max_acceleration: Any,
+    velocities: Any = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 4) velocities and accelerations (per s, s^2) with which to pass (M, 4) waypoints
+    at increasing times (M,) (s).
+
+    Velocities, unless given: at an inner waypoint where a joint keeps its direction, the
+    harmonic mean of the slopes of the two segments around it (monotone: the joint does not
+    overshoot), 0 where it turns or stops. Accelerations: the central difference of the
+    velocities. Both 0 at the first and the last waypoint, and within +-``max_velocity`` and
+    +-``max_acceleration`` (4,).
+    """
+    waypoints = np.asarray(waypoints, dtype=float)
+    accelerations = np.zeros_like(waypoints)
+    if velocities is None:
+        velocities = _monotone_velocities(waypoints, times, np.asarray(max_velocity))
+    if len(waypoints) < 3:
+        return np.asarray(velocities, dtype=float), accelerations
+    times, velocities = np.asarray(times, dtype=float), np.asarray(velocities, dtype=float)
+    central = (velocities[2:] - velocities[:-2]) / (times[2:] - times[:-2])[:, None]
+    bound = np.asarray(max_acceleration)
+    accelerations[1:-1] = np.clip(central, -bound, bound)
+    return velocities, accelerations
+
+
+def _monotone_velocities(waypoints: np.ndarray, times: Any, bound: np.ndarray) -> np.ndarray:
+    velocities = np.zeros_like(waypoints)
+    if len(waypoints) < 3:
+        return velocities
+    slopes = np.diff(waypoints, axis=0) / np.diff(np.asarray(times, dtype=float))[:, None]
+    before, after = slopes[:-1], slopes[1:]
+    same_way = before * after > 0.0
+    harmonic = 2.0 * before * after / np.where(same_way, before + after, 1.0)
+    velocities[1:-1] = np.clip(np.where(same_way, harmonic, 0.0), -bound, bound)
+    return velocities
+
+
+def _checked_velocities(velocities: Any, count: int, max_velocity: Sequence[float]) -> np.ndarray:
+    """(M, 4) waypoint velocities, finite, within +-``max_velocity`` and 0 at the last
+    waypoint; raise RefusedError otherwise."""
+    array = float_array("waypoint velocities", velocities)
+    if array.shape != (count, DOFS):
+        raise RefusedError(f"waypoint velocities have shape {array.shape}, expected ({count}, 4)")
+    for index, row in enumerate(array.tolist()):
+        for joint, (value, limit) in enumerate(zip(row, max_velocity, strict=True), start=1):
+            if not abs(value) <= limit:
+                raise RefusedError(
+                    f"waypoint {index}: joint{joint} velocity {value:g} per s is beyond its"
+                    f" limit of {limit:g} per s"
+                )
+    if array[-1].any():
+        raise RefusedError(f"waypoint {count - 1}: the last velocities must be 0 (the arm stops)")
+    return array
+
+
 def _limit_overrun(
     model: ScaraModel, trajectory: ruckig.Trajectory, start: Sequence[float]
 ) -> str:
@@ -182,7 +245,7 @@ class Planner:
             if mode == "sequential":
                 segments = self._sequential(start, goal)
             else:
-                segments = [self._reach(start, goal, 0.0)]
+                segments = [self._reach(start, rest_state(goal), 0.0)]
             self._check_duration(segments[-1].end_time)
         except RefusedError as refusal:
             return PlanResult(False, str(refusal), None)
@@ -194,21 +257,43 @@ class Planner:
         waypoints: Any,
         times_from_start: Any = None,
         velocity_scaling: float = 1.0,
+        velocities: Any = None,
     ) -> PlanResult:
-        """Plan from ``current`` through (M, 4) waypoints, at rest at each, optionally timed.
+        """Plan from ``current`` through (M, 4) waypoints, optionally timed (see the module).
 
         ``times_from_start`` (M,) (s, increasing): where the limits allow, waypoint k is
         reached exactly then; where not, as soon as they allow, and it is listed as late.
+        ``velocities`` (M, 4) (per s, 0 at the last): how to pass each waypoint, instead of
+        the estimate.
         """
         try:
             start = self._start(current, velocity_scaling)
             goals = _checked_waypoints(self.limits.model, waypoints)
             times = _checked_times(times_from_start, len(goals), self.limits.max_duration)
-            segments = self._through(start, goals, times)
+            segments = self._through(start, self._targets(goals, times, velocities), times)
             self._check_duration(segments[-1].end_time)
         except RefusedError as refusal:
             return PlanResult(False, str(refusal), None)
         return PlanResult(True, "", Plan(tuple(segments)), _late_waypoints(segments, times))
+
+    def _targets(
+        self, goals: list[list[float]], times: list[float] | None, velocities: Any
+    ) -> list[RuckigState]:
+        """The state in which to pass each goal: see :func:`waypoint_states`."""
+        max_velocity = self._move_input.max_velocity
+        if velocities is not None:
+            velocities = _checked_velocities(velocities, len(goals), max_velocity)
+        if times is None:
+            accelerations = np.zeros((len(goals), DOFS))
+            velocities = accelerations if velocities is None else velocities
+        else:
+            velocities, accelerations = waypoint_states(
+                goals, times, max_velocity, self.limits.max_acceleration, velocities
+            )
+        return [
+            RuckigState(goal, tuple(v), tuple(a))
+            for goal, v, a in zip(goals, velocities.tolist(), accelerations.tolist(), strict=True)
+        ]
 
     def restart(
         self,
@@ -219,24 +304,23 @@ class Planner:
     ) -> PlanResult:
         """The waypoint plan ``stale`` (of :meth:`waypoints`, same arguments) as if planned
         from ``current`` instead: its first segment planned anew, and each later one shifted in
-        time where that is exact, planned anew where not, until the timing is as before.
+        time where that is exact, planned anew where not, until timing and state are as before.
 
         A late segment lasts as long as its limits need wherever it starts, so a shift keeps
         it exact; a plan whose points are all late or all on time costs one or two ruckig
         calculations and no work per later waypoint, however many it has.
         """
-        times, plan = times_from_start, stale.plan
+        times, old = times_from_start, stale.plan.segments
         try:
             start = self._start(current, velocity_scaling)
-            first = plan.segments[0].final.tolist()
-            segments = [self._reach(start, first, 0.0, None if times is None else times[0])]
-            for index, old in enumerate(plan.segments[1:], start=1):
-                clock = segments[-1].end_time
-                if abs(clock - old.start_time) <= _LATE_SLACK:  # in step again
+            arrival = None if times is None else times[0]
+            segments = [self._pass(start, old[0].final_state, 0.0, arrival)]
+            for index, stale_segment in enumerate(old[1:], start=1):
+                previous, in_step = segments[-1], segments[-1].ends_like(old[index - 1])
+                if in_step and abs(previous.end_time - stale_segment.start_time) <= _LATE_SLACK:
                     return self._rejoined(stale, segments, times)
                 requested = None if times is None else times[index]
-                previous = plan.segments[index - 1].final.tolist()
-                segments.append(self._retimed(old, previous, clock, requested))
+                segments.append(self._retimed(stale_segment, previous, in_step, requested))
             self._check_duration(segments[-1].end_time)
         except RefusedError as refusal:
             return PlanResult(False, str(refusal), None)
@@ -255,15 +339,19 @@ class Planner:
         return PlanResult(True, "", Plan(tuple(segments)), late_head + late[late_after:])
 
     def _retimed(
-        self, stale: Segment, previous: list[float], clock: float, requested: float | None
+        self, stale: Segment, previous: Segment, same_start: bool, requested: float | None
     ) -> Segment:
-        """Waypoint segment ``stale`` (from rest at ``previous``) started at plan time
-        ``clock`` (s) instead, to arrive at ``requested`` (s) if it can."""
+        """Waypoint segment ``stale`` started after ``previous`` instead (from the same state
+        if ``same_start``), to arrive at ``requested`` (s) if it can."""
+        clock = previous.end_time
         lasts_as_needed = requested is None or stale.end_time > requested + _LATE_SLACK
-        if lasts_as_needed and (requested is None or requested - clock <= stale.duration):
+        if (
+            same_start
+            and lasts_as_needed
+            and (requested is None or requested - clock <= stale.duration)
+        ):
             return stale._replace(start_time=clock)
-        minimum = max(requested - clock, 0.0)
-        return self._reach(rest_state(previous), stale.final.tolist(), clock, minimum)
+        return self._pass(previous.final_state, stale.final_state, clock, requested)
 
     def _start(self, current: JointSample, velocity_scaling: float) -> RuckigState:
         """The checked current state; sets the scaled speed limits for this plan."""
@@ -286,7 +374,8 @@ class Planner:
         if not movers:
             return segments or [self._stop(start)]
         targets = [goal[j] if j in movers else position[j] for j in range(DOFS)]
-        trajectory = self._move(rest_state(position), targets, ruckig.Synchronization.No)
+        unsynchronised = ruckig.Synchronization.No
+        trajectory = self._move(rest_state(position), rest_state(targets), unsynchronised)
         durations = trajectory.independent_min_durations
         clock = segments[0].duration if segments else 0.0
         final = np.array(position)
@@ -298,41 +387,74 @@ class Planner:
         return segments
 
     def _through(
-        self, start: RuckigState, goals: list[list[float]], times: list[float] | None
+        self, start: RuckigState, targets: list[RuckigState], times: list[float] | None
     ) -> list[Segment]:
-        """Segments from ``start`` through each goal at rest, each at its time if it can."""
-        segments, clock = [], 0.0
-        for index, goal in enumerate(goals):
-            minimum = None if times is None else max(times[index] - clock, 0.0)
-            segment = self._reach(start, goal, clock, minimum)
-            clock = segment.end_time
+        """Segments from ``start`` through each target state, each at its time if it can; a
+        waypoint from whose state the next segment cannot be planned (it would leave the
+        limits) is passed at rest instead."""
+        segments: list[Segment] = []
+        starts: list[RuckigState] = []
+        for index, target in enumerate(targets):
+            clock = segments[-1].end_time if segments else 0.0
+            requested = None if times is None else times[index]
+            try:
+                segment = self._pass(start, target, clock, requested)
+            except RefusedError:
+                previous = segments[-1] if segments else None
+                if previous is None or previous.final_state == rest_state(previous.final.tolist()):
+                    raise
+                before = None if times is None else times[index - 1]
+                at_rest = rest_state(previous.final.tolist())
+                segments[-1] = self._pass(starts[-1], at_rest, previous.start_time, before)
+                start = segments[-1].final_state
+                segment = self._pass(start, target, segments[-1].end_time, requested)
+            starts.append(start)
             segments.append(segment)
-            start = rest_state(goal)
+            start = segment.final_state
         return segments
+
+    def _pass(
+        self, start: RuckigState, target: RuckigState, start_time: float, requested: float | None
+    ) -> Segment:
+        """Segment from ``start`` at plan time ``start_time`` (s) to the ``target`` state,
+        arriving at ``requested`` (s) if it can; to rest at the target's position if the
+        target state would take the segment past a joint limit."""
+        minimum = None if requested is None else max(requested - start_time, 0.0)
+        at_rest = rest_state(target.position)
+        if target != at_rest:
+            try:
+                return self._reach(start, target, start_time, minimum)
+            except RefusedError:
+                pass  # e.g. beyond a limit on the way: through this waypoint at rest
+        return self._reach(start, at_rest, start_time, minimum)
 
     def _reach(
         self,
         start: RuckigState,
-        goal: list[float],
+        target: RuckigState,
         start_time: float,
         minimum_duration: float | None = None,
     ) -> Segment:
-        """Time-synchronised segment from ``start`` to rest at ``goal``, at least as long as
-        ``minimum_duration`` (s) if given."""
-        trajectory = self._move(start, goal, ruckig.Synchronization.Time, minimum_duration)
-        return Segment(start_time, trajectory.duration, ALL_JOINTS, np.array(goal), trajectory)
+        """Time-synchronised segment from ``start`` to the ``target`` state, at least as long
+        as ``minimum_duration`` (s) if given."""
+        trajectory = self._move(start, target, ruckig.Synchronization.Time, minimum_duration)
+        _, velocity, acceleration = target
+        final = np.array(target.position)
+        return Segment(
+            start_time, trajectory.duration, ALL_JOINTS, final, trajectory, velocity, acceleration
+        )
 
     def _move(
         self,
         start: RuckigState,
-        goal: list[float],
+        target: RuckigState,
         synchronization: ruckig.Synchronization,
         minimum_duration: float | None = None,
     ) -> ruckig.Trajectory:
-        """Ruckig trajectory from ``start`` to rest at ``goal`` (see :meth:`_calculate`)."""
+        """Ruckig trajectory from ``start`` to the ``target`` state (see :meth:`_calculate`)."""
         params = self._move_input
         set_current(params, start)
-        params.target_position = goal
+        params.target_position, params.target_velocity, params.target_acceleration = target
         params.synchronization = synchronization
         params.minimum_duration = minimum_duration
         return self._calculate(params, start.position)
@@ -400,6 +522,8 @@ def plan_waypoints(
     waypoints: Any,
     times_from_start: Any = None,
     velocity_scaling: float = 1.0,
+    velocities: Any = None,
 ) -> PlanResult:
     """Plan from ``current`` through (M, 4) waypoints; see :meth:`Planner.waypoints`."""
-    return planner_for(limits).waypoints(current, waypoints, times_from_start, velocity_scaling)
+    planner = planner_for(limits)
+    return planner.waypoints(current, waypoints, times_from_start, velocity_scaling, velocities)

@@ -23,7 +23,7 @@ from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_ros.core.controller import ArmController, ArmSnapshot, MoveGoal, Planned, Ticket
@@ -133,10 +133,11 @@ class MotionServer:
     # --- topics ------------------------------------------------------------------------------
 
     def on_trajectory(self, msg: JointTrajectory) -> None:
-        """Execute a joint trajectory point after point, keeping its times where possible.
+        """Execute a joint trajectory through its points without stopping (at their
+        velocities, if given, else estimated), keeping their times where the limits allow.
 
-        The plan is made here from the latest reference; if the reference has moved by the
-        time the arm takes it, only its first segment is planned again.
+        The plan is made on the planning thread from the latest reference; if the reference
+        has moved by the time the arm takes it, only its first segment is planned again.
         """
         snapshot = self.arm.snapshot
         problem = snapshot.stopped
@@ -146,17 +147,29 @@ class MotionServer:
         waypoints = [np.asarray(p.positions, dtype=float) for p in msg.points]
         if not problem and (not waypoints or any(w.shape != (4,) for w in waypoints)):
             problem = "every point needs 4 positions"
+        velocities = _point_velocities(msg.points)
+        if not problem and isinstance(velocities, str):
+            problem = velocities
         if problem:
             self._warn_trajectory(problem)
             return
         waypoints = np.array(waypoints)[:, order]
+        if velocities is not None:
+            velocities = velocities[:, order]
         times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in msg.points]
-        self.planning.submit(self._plan_trajectory, snapshot, waypoints, times)
+        self.planning.submit(self._plan_trajectory, snapshot, waypoints, times, velocities)
 
-    def _plan_trajectory(self, snapshot: ArmSnapshot, waypoints: np.ndarray, times: list) -> None:
+    def _plan_trajectory(
+        self,
+        snapshot: ArmSnapshot,
+        waypoints: np.ndarray,
+        times: list[float],
+        velocities: np.ndarray | None,
+    ) -> None:
         """Plan on the planning thread (not an executor callback: a callback that runs long
         makes rclpy's executor rebuild its wait set over and over); hand the plan over."""
-        result = plan_waypoints(snapshot.limits, snapshot.reference, waypoints, times)
+        limits, start = snapshot.limits, snapshot.reference
+        result = plan_waypoints(limits, start, waypoints, times, velocities=velocities)
         if not result.success:
             self.handover(lambda: self._warn_trajectory(result.reason))
             return
@@ -206,6 +219,16 @@ def _late_summary(late: tuple, count: int) -> str:
         f" time_from_start, which the limits do not allow; the latest, point {latest.index},"
         f" {latest.delay:.3f} s after its {latest.requested_time:.3f} s"
     )
+
+
+def _point_velocities(points: list[JointTrajectoryPoint]) -> np.ndarray | str | None:
+    """The points' velocities (M, 4), None if no point gives any, or what is wrong."""
+    counts = [len(point.velocities) for point in points]
+    if not any(counts):
+        return None
+    if any(count != 4 for count in counts):
+        return "velocities must be given for all 4 joints of every point, or for none"
+    return np.array([point.velocities for point in points], dtype=float)
 
 
 def _joint_order(names: list[str]) -> list[int] | str:
