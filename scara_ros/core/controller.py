@@ -22,6 +22,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -33,8 +34,11 @@ from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.plan import Plan, PlanResult
 from scara_ros.core.planner import plan_move, planner_for
 from scara_ros.core.sample import JointSample
-from scara_ros.core.simulation import ArmSimulation, SimulationSettings
+from scara_ros.core.simulation import ArmSimulation, SimulationSettings, fault_reason
 from scara_ros.core.velocity_follower import VelocityFollower
+
+if TYPE_CHECKING:
+    from scara_ros.core.fleet import FleetArm
 
 
 class Ticket:
@@ -153,19 +157,29 @@ class _ActiveGoal:
     canceling: bool = False
 
 
-Command = tuple[Callable[..., Outcome | None], Ticket, tuple]
+# the controller a command is for, its application, its ticket, its arguments
+Command = tuple["ArmController", Callable[..., Outcome | None], Ticket, tuple]
+Inbox = queue.SimpleQueue  # of Command, or None to wake the loop
 
 
 class ArmController:
-    """Owns one :class:`ArmSimulation` and its motion under ``limits``; see the module."""
+    """Owns one :class:`ArmSimulation` (or one arm of a fleet) and its motion under
+    ``limits``; see the module."""
 
-    def __init__(self, simulation: ArmSimulation, limits: MotionLimits) -> None:
+    def __init__(
+        self,
+        simulation: ArmSimulation | FleetArm,
+        limits: MotionLimits,
+        inbox: Inbox | None = None,
+    ) -> None:
+        """``inbox``: shared by the controllers of a fleet's arms, one loop serving them."""
         self.simulation, self.limits = simulation, limits
         self.motion = MotionSource(
             VelocityFollower(limits, simulation.settings.dt), simulation.state[0]
         )
         self.paused = False
-        self._inbox: queue.SimpleQueue[Command | None] = queue.SimpleQueue()
+        self._stepping = self._tracking = False  # within a tick: stepped, along a reference
+        self._inbox: Inbox = queue.SimpleQueue() if inbox is None else inbox
         self._active: _ActiveGoal | None = None
         self._publish()
 
@@ -212,7 +226,7 @@ class ArmController:
 
     def _submit(self, apply: Callable[..., Outcome | None], *args) -> Ticket:
         ticket = Ticket()
-        self._inbox.put((apply, ticket, args))
+        self._inbox.put((self, apply, ticket, args))
         return ticket
 
     def wake(self) -> None:
@@ -223,9 +237,20 @@ class ArmController:
 
     def tick(self, steps: int) -> ArmSnapshot:
         """Apply the commands waiting, step ``steps`` times unless paused, and publish."""
+        self.start_tick(steps)
+        return self.finish_tick()
+
+    def start_tick(self, steps: int) -> None:
+        """The first half of :meth:`tick`: apply the commands waiting and hand the simulation
+        ``steps`` steps unless paused (an arm of a fleet integrates them, with the others,
+        before :meth:`finish_tick`)."""
         self._apply_commands()
-        if not self.paused:
-            self._guarded(self._advance, steps)
+        self._stepping = not self.paused and self._guarded(self._start_advance, steps) is None
+
+    def finish_tick(self) -> ArmSnapshot:
+        """The second half of :meth:`tick`: update the goal from the new state; publish."""
+        if self._stepping:
+            self._guarded(self._finish_advance)
         self._publish()
         return self.snapshot
 
@@ -239,25 +264,21 @@ class ArmController:
                 break
             if command is None:
                 break
-            self._apply(command)
-            self._apply_commands()
-            self._publish()
+            for owner in {_apply(command), *self._apply_commands()}:
+                owner._publish()
         return self.snapshot
 
-    def _apply_commands(self) -> None:
+    def _apply_commands(self) -> set[ArmController]:
+        """Apply every command waiting (in a fleet, for any arm); the controllers they were
+        for."""
+        owners = set()
         while True:
             try:
                 command = self._inbox.get_nowait()
             except queue.Empty:
-                return
+                return owners
             if command is not None:
-                self._apply(command)
-
-    def _apply(self, command: Command) -> None:
-        apply, ticket, args = command
-        outcome = self._guarded(apply, ticket, *args)
-        if outcome is not None:
-            self._guarded(ticket._complete, outcome)
+                owners.add(_apply(command))
 
     def _guarded(self, apply: Callable[..., Outcome | None], *args) -> Outcome | None:
         """``apply(*args)``; an exception stops the simulation (a fault, reported)."""
@@ -265,18 +286,21 @@ class ArmController:
             return apply(*args)
         except Exception as error:
             simulation = self.simulation
-            simulation.failure = simulation.failure or (
-                f"fault at t = {simulation.time:.3f} s: {type(error).__name__}: {error}"
-            )
+            simulation.failure = simulation.failure or fault_reason(simulation.time, error)
             self._update_goal()
             return self._outcome(ErrorCode.STOPPED, stopped_reason(simulation.failure))
 
     def _advance(self, steps: int) -> None:
-        motion = self.motion
-        reference = motion if motion.active else None
-        self.simulation.advance(steps, reference)
-        if reference is not None:
-            motion.observe(self.simulation.state[0])
+        self._start_advance(steps)
+        self._finish_advance()
+
+    def _start_advance(self, steps: int) -> None:
+        self._tracking = self.motion.active
+        self.simulation.advance(steps, self.motion if self._tracking else None)
+
+    def _finish_advance(self) -> None:
+        if self._tracking:
+            self.motion.observe(self.simulation.state[0])
         self._update_goal()
 
     def _publish(self) -> None:
@@ -482,3 +506,12 @@ class ArmController:
         self.limits = limits
         self.motion.set_follower(VelocityFollower(limits, settings.dt))
         return self._outcome(ErrorCode.SUCCESSFUL, "")
+
+
+def _apply(command: Command) -> ArmController:
+    """Apply ``command`` in its controller and complete its ticket; that controller."""
+    owner, apply, ticket, args = command
+    outcome = owner._guarded(apply, ticket, *args)
+    if outcome is not None:
+        owner._guarded(ticket._complete, outcome)
+    return owner

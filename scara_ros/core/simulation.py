@@ -159,9 +159,15 @@ class ArmSimulation:
         try:
             work = self._run(steps, reference)
         except Exception as error:  # any fault stops the arm, with its reason
-            self.failure = f"fault at t = {self.time:.3f} s: {type(error).__name__}: {error}"
+            self.failure = fault_reason(self.time, error)
         else:
-            self.failure = self._blow_up(energy0, work)
+            self.failure = blow_up_reason(
+                self.time,
+                loop.q,
+                loop.qd,
+                lambda: energy(self.model, loop.q, loop.qd) - energy0 - work,
+                self.settings,
+            )
         if self.failure:
             loop.q, loop.qd, loop.torque = start
         else:
@@ -181,14 +187,28 @@ class ArmSimulation:
             work += loop.run(1, dt)
         return work
 
-    def _blow_up(self, energy0: float, work: float) -> str:
-        q, qd = self.loop.q, self.loop.qd
-        if not all(map(math.isfinite, q + qd)):
-            return f"numerical blow-up at t = {self.time:.3f} s: non-finite joint state"
-        gain = energy(self.model, q, qd) - energy0 - work
-        if gain > self.settings.energy_tolerance:
-            return (
-                f"numerical blow-up at t = {self.time:.3f} s: energy grew {gain:.3g} J beyond"
-                f" the actuators' work (tolerance {self.settings.energy_tolerance} J)"
-            )
-        return ""
+
+def fault_reason(time: float, error: Exception) -> str:
+    """Why an arm stopped when ``error`` was raised while stepping it at ``time`` (s)."""
+    return f"fault at t = {time:.3f} s: {type(error).__name__}: {error}"
+
+
+def blow_up_reason(
+    time: float,
+    q: Sequence[float],
+    qd: Sequence[float],
+    energy_gain: Callable[[], float],
+    settings: SimulationSettings,
+) -> str:
+    """'' unless the state reached from ``time`` (s) is not finite or, if it is, the arm's
+    energy grew (``energy_gain()``, J, beyond the actuators' work) more than the tolerance:
+    then why."""
+    if not all(map(math.isfinite, [*q, *qd])):
+        return f"numerical blow-up at t = {time:.3f} s: non-finite joint state"
+    gain = energy_gain()
+    if gain > settings.energy_tolerance:
+        return (
+            f"numerical blow-up at t = {time:.3f} s: energy grew {gain:.3g} J beyond"
+            f" the actuators' work (tolerance {settings.energy_tolerance} J)"
+        )
+    return ""

@@ -1,0 +1,213 @@
+"""Many simulated AdeptThrees of one model, stepped together by one batched closed loop.
+
+A :class:`FleetSimulation` holds the joint states of N arms as (N, 4) arrays and advances
+every arm that moves with one call of :func:`closed_loop_step` per physics step: the same
+model, control law and integrator as a single arm (:class:`ArmSimulation`), the same energy
+guard, applied to each arm alone: an arm that blows up stops, holds its last finite state
+and reports why; the others go on. Each arm has a :class:`FleetArm` view with the interface
+of :class:`ArmSimulation`, so one :class:`ArmController` per arm drives it unchanged.
+
+A tick has two phases: inside :meth:`FleetSimulation.batch`, each arm's ``advance`` only
+samples its reference for the coming steps; leaving it integrates them all at once.
+Outside, ``advance`` steps that one arm alone (a paused arm's ``step`` command).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+
+import numpy as np
+
+from scara_ros.core.control import ComputedTorqueGains, closed_loop_step
+from scara_ros.core.dynamics import ScaraDynamics, kinetic_energy, potential_energy
+from scara_ros.core.integrators import Stepper, get_stepper
+from scara_ros.core.params import ConfigError
+from scara_ros.core.sample import JointSample
+from scara_ros.core.simulation import Reference, SimulationSettings, blow_up_reason, fault_reason
+
+
+class FleetSimulation:
+    """N arms of one ``model`` under computed-torque control, stepped together.
+
+    ``initial_positions`` (N, 4) (rad, rad, m, rad): where each arm starts and resets to.
+    """
+
+    def __init__(
+        self,
+        model: ScaraDynamics,
+        gains: ComputedTorqueGains,
+        settings: SimulationSettings,
+        initial_positions: Sequence[Sequence[float]],
+    ) -> None:
+        initial = np.array(initial_positions, dtype=float)
+        if initial.ndim != 2 or initial.shape[1] != 4 or not np.isfinite(initial).all():
+            raise ConfigError(f"initial positions have shape {initial.shape}, expected (N, 4)")
+        self.model, self.gains, self.settings = model, gains, settings
+        self.stepper: Stepper = get_stepper(settings.integrator)
+        self.initial = initial
+        count = len(initial)
+        self.q, self.qd, self.torque = initial.copy(), np.zeros((count, 4)), np.zeros((count, 4))
+        self.commanded = np.stack([initial, np.zeros((count, 4)), np.zeros((count, 4))])
+        self.time = np.zeros(count)
+        self.failure = [""] * count
+        self.at_fixed_point = np.zeros(count, dtype=int)
+        self._batching = False
+        self._scheduled: dict[int, tuple[int, np.ndarray | None]] = {}
+        self.arms = [FleetArm(self, index) for index in range(count)]
+
+    def __len__(self) -> int:
+        return len(self.initial)
+
+    @contextmanager
+    def batch(self) -> Iterator[None]:
+        """Inside, arms schedule their steps; on leaving, all are integrated together."""
+        self._batching, self._scheduled = True, {}
+        try:
+            yield
+        finally:
+            self._batching = False
+            scheduled, self._scheduled = self._scheduled, {}
+            self._integrate(scheduled)
+
+    def reset(self, arm: int) -> None:
+        """Arm ``arm`` back to its initial positions at rest, holding them, time 0, running."""
+        self.q[arm], self.qd[arm], self.torque[arm] = self.initial[arm], 0.0, 0.0
+        self.commanded[0, arm], self.commanded[1:, arm] = self.initial[arm], 0.0
+        self.time[arm], self.failure[arm], self.at_fixed_point[arm] = 0.0, "", 0
+
+    def reconfigure(self, gains: ComputedTorqueGains, settings: SimulationSettings) -> None:
+        """Use ``gains`` and ``settings`` (the same ``dt``) for every arm from the next step."""
+        if settings.dt != self.settings.dt:
+            raise ConfigError(f"dt = {settings.dt} s: the step cannot change while running")
+        self.stepper = get_stepper(settings.integrator)
+        self.gains, self.settings = gains, settings
+        self.at_fixed_point[:] = 0
+
+    def schedule(self, arm: int, steps: int, reference: Reference | None) -> None:
+        """Step ``arm`` ``steps`` times tracking ``reference`` (sampled now, at the start of
+        each step) or holding its last command: in this batch, or at once outside one."""
+        if self.failure[arm]:
+            return
+        if reference is None and self.at_fixed_point[arm] == steps:
+            self.time[arm] += steps * self.settings.dt  # the held arm would not change
+            return
+        try:
+            samples = None if reference is None else self._sampled(arm, steps, reference)
+        except Exception as error:  # any fault stops the arm, with its reason
+            self.failure[arm] = fault_reason(self.time[arm], error)
+            return
+        self._scheduled[arm] = (steps, samples)
+        if not self._batching:
+            scheduled, self._scheduled = self._scheduled, {}
+            self._integrate(scheduled)
+
+    def _sampled(self, arm: int, steps: int, reference: Reference) -> np.ndarray:
+        """(steps, 3, 4) reference positions, rates and accelerations at each step start."""
+        start, dt = self.time[arm], self.settings.dt
+        return np.array([reference(start + step * dt) for step in range(steps)], dtype=float)
+
+    def _integrate(self, scheduled: dict[int, tuple[int, np.ndarray | None]]) -> None:
+        """Step the scheduled arms together, as many steps as each asked for."""
+        by_steps: dict[int, list[int]] = {}
+        for arm, (steps, _) in scheduled.items():
+            by_steps.setdefault(steps, []).append(arm)
+        for steps, arms in by_steps.items():
+            self._step_together(np.array(arms), steps, [scheduled[arm][1] for arm in arms])
+
+    def _step_together(self, arms: np.ndarray, steps: int, samples: list) -> None:
+        """Integrate ``arms`` ``steps`` steps in one batch, then guard each arm alone."""
+        held = self.commanded[:, arms].transpose(1, 0, 2)  # (n, 3, 4)
+        references = np.stack(
+            [held[i][None].repeat(steps, 0) if s is None else s for i, s in enumerate(samples)],
+            axis=1,
+        )  # (steps, n, 3, 4)
+        q0, qd0, torque0 = self.q[arms], self.qd[arms], self.torque[arms]
+        q, qd, torque, work = q0, qd0, torque0, np.zeros(len(arms))
+        with np.errstate(all="ignore"):  # a blow-up is caught below, per arm
+            energy0 = _energy(self.model, q0, qd0)
+            for step in range(steps):
+                p, v, a = references[step].transpose(1, 0, 2)
+                q1, qd, torque = closed_loop_step(
+                    self.model,
+                    self.gains,
+                    JointSample(p, v, a),
+                    q,
+                    qd,
+                    self.settings.dt,
+                    self.stepper,
+                )
+                work += np.sum(torque * (q1 - q), axis=-1)  # torque held over the step
+                q = q1
+            gain = _energy(self.model, q, qd) - energy0 - work
+        for i, arm in enumerate(arms.tolist()):
+            reason = blow_up_reason(
+                self.time[arm], q[i].tolist(), qd[i].tolist(), gain[i].item, self.settings
+            )
+            if reason:
+                self.failure[arm] = reason
+                continue
+            unchanged = samples[i] is None and (q[i] == q0[i]).all() and (qd[i] == qd0[i]).all()
+            self.at_fixed_point[arm] = steps if unchanged else 0
+            self.q[arm], self.qd[arm], self.torque[arm] = q[i], qd[i], torque[i]
+            if samples[i] is not None:
+                self.commanded[:, arm] = samples[i][-1]
+            self.time[arm] += steps * self.settings.dt
+
+
+def _energy(model: ScaraDynamics, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """(n,) kinetic plus potential energy of each arm (J)."""
+    return kinetic_energy(model, q, qd) + potential_energy(model, q)
+
+
+class FleetArm:
+    """One arm of a :class:`FleetSimulation`, with the interface of ArmSimulation."""
+
+    def __init__(self, fleet: FleetSimulation, index: int) -> None:
+        self.fleet, self.index = fleet, index
+
+    @property
+    def settings(self) -> SimulationSettings:
+        return self.fleet.settings
+
+    @property
+    def time(self) -> float:
+        """Simulated time of this arm (s)."""
+        return float(self.fleet.time[self.index])
+
+    @property
+    def failure(self) -> str:
+        """Why the arm stopped, or '' while it runs."""
+        return self.fleet.failure[self.index]
+
+    @failure.setter
+    def failure(self, reason: str) -> None:
+        self.fleet.failure[self.index] = reason
+
+    @property
+    def state(self) -> tuple[list[float], list[float], list[float]]:
+        """Positions, velocities and efforts (N m, N m, N, N m) of joint1..joint4."""
+        fleet, i = self.fleet, self.index
+        return fleet.q[i].tolist(), fleet.qd[i].tolist(), fleet.torque[i].tolist()
+
+    def reset(self) -> None:
+        self.fleet.reset(self.index)
+
+    def reconfigure(self, gains: ComputedTorqueGains, settings: SimulationSettings) -> None:
+        self.fleet.reconfigure(gains, settings)
+
+    def command(
+        self,
+        position: Sequence[float],
+        velocity: Sequence[float] = (0.0,) * 4,
+        acceleration: Sequence[float] = (0.0,) * 4,
+    ) -> None:
+        """Track this reference (rad, rad, m, rad; per s; per s^2) from now on."""
+        self.fleet.commanded[:, self.index] = (position, velocity, acceleration)
+        self.fleet.at_fixed_point[self.index] = 0
+
+    def advance(self, steps: int, reference: Reference | None = None) -> str:
+        """Step ``steps`` times (see :meth:`FleetSimulation.schedule`); '' or why the arm
+        stopped (known at once outside a batch)."""
+        self.fleet.schedule(self.index, steps, reference)
+        return self.failure

@@ -1,0 +1,35 @@
+"""The controllers of a fleet's arms, served and ticked by one loop (no ROS imports)."""
+
+from __future__ import annotations
+
+import queue
+
+from scara_ros.core.controller import ArmController, ArmSnapshot
+from scara_ros.core.fleet import FleetSimulation
+from scara_ros.core.limits import MotionLimits
+
+
+class FleetController:
+    """One :class:`ArmController` per arm of ``fleet``, all sharing one inbox: a physics
+    thread serves every arm's commands as they come and ticks them all in one batch."""
+
+    def __init__(self, fleet: FleetSimulation, limits: MotionLimits) -> None:
+        inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self.fleet = fleet
+        self.arms = [ArmController(arm, limits, inbox) for arm in fleet.arms]
+
+    def serve_until(self, deadline: float) -> None:
+        """Apply commands for any arm as they come until ``deadline`` (``time.monotonic()``,
+        s) or a :meth:`wake`."""
+        self.arms[0].serve_until(deadline)
+
+    def wake(self) -> None:
+        """End a :meth:`serve_until` now."""
+        self.arms[0].wake()
+
+    def tick(self, steps: int) -> list[ArmSnapshot]:
+        """Tick every arm ``steps`` steps, integrating them together; their snapshots."""
+        with self.fleet.batch():
+            for arm in self.arms:
+                arm.start_tick(steps)
+        return [arm.finish_tick() for arm in self.arms]
