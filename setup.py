@@ -26,6 +26,7 @@ setup(
             "scara_ik_service = scara_ros.nodes.ik_service:main",
             "scara_jacobian = scara_ros.nodes.jacobian:main",
             "scara_joint_simulator = scara_ros.nodes.joint_simulator:main",
+            "scara_fleet_simulator = scara_ros.nodes.fleet_simulator:main",
             "scara_paper = scara_ros.paper:main",
             "scara = scara_ros.cli:main",
             "scara_keystore = scara_ros.keystore:main",

@@ -75,8 +75,8 @@ class Host:
         command = [*self.prefix, *argv]
         return subprocess.run(command, capture_output=True, text=True, env=self.env(), timeout=90)
 
-    def start(self, entry_point: str) -> NodeProcess:
-        return NodeProcess(entry_point, env=self.env(), prefix=self.prefix)
+    def start(self, entry_point: str, *args: str) -> NodeProcess:
+        return NodeProcess(entry_point, *args, env=self.env(), prefix=self.prefix)
 
     def packets_received(self) -> int:
         statistics = f"/sys/class/net/{self.device}/statistics/rx_packets"
@@ -168,3 +168,27 @@ def test_services_actions_and_topics_cross_the_link(hosts, nodes):
     assert len(jacobian["jacobian"]) == 6
     after = a.packets_received(), b.packets_received()
     assert all(now > before + 100 for now, before in zip(after, received_before, strict=True))
+
+
+@pytest.fixture(scope="module")
+def fleets(hosts, nodes) -> Iterator[None]:
+    a, b = hosts
+    started = [
+        a.start("scara_fleet_simulator", "--ros-args", "-p", "arms:=[cell1/arm1, cell1/arm2]"),
+        b.start("scara_fleet_simulator", "--ros-args", "-p", "arms:=[cell2/arm1]"),
+    ]
+    yield
+    for node in started:
+        status, output = node.stop()
+        assert status == 0, f"scara_fleet_simulator exited with {status}:\n{output}"
+
+
+@pytest.mark.parametrize(
+    ("client", "arm", "target"),
+    [(1, "cell1/arm2", [0.4, 0.8, 0.05, 0.2]), (0, "cell2/arm1", [-0.3, 1.0, 0.1, -0.2])],
+)
+def test_a_client_on_one_host_drives_a_fleets_arm_on_the_other(hosts, fleets, client, arm, target):
+    host = hosts[client]
+    scara(host, "--arm", arm, "move", "--joints", *map(str, target))
+    state = json.loads(scara(host, "--arm", arm, "state", "--once", "--json").stdout)
+    np.testing.assert_allclose(state["position"], target, atol=2e-3)

@@ -29,9 +29,8 @@ from scara_ros.core.model import (
     joint_error,
     joint_vector_error,
 )
+from scara_ros.core.names import ELBOWS, IK_METHODS
 
-ELBOWS = ("right", "left", "")
-IK_METHODS = ("geometric", "algebraic")
 TWO_PI = 2.0 * np.pi
 _TAN_HALF_ANGLE_MIN_SIZE = 64  # below this, np.cos and np.sin are faster
 _BATCH_CHUNK = 16384  # IK poses per numpy pass: 128 KiB temporaries, well inside an L2 cache

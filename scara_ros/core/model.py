@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from scara_ros.core.names import JOINT_NAMES, JOINT_UNITS
 from scara_ros.core.params import (
     ConfigError,
     ParamSpec,
@@ -22,9 +23,6 @@ from scara_ros.core.params import (
     config_path,
     load_params_file,
 )
-
-JOINT_NAMES = ("joint1", "joint2", "joint3", "joint4")
-JOINT_UNITS = ("rad", "rad", "m", "rad")
 
 MODEL_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(

@@ -24,6 +24,10 @@ class ConfigError(ValueError):
     """A configuration value is missing, of the wrong type or outside its bound."""
 
 
+class StringList(list):
+    """The ``kind`` of a parameter that is a list of strings (a ROS string array)."""
+
+
 @dataclass(frozen=True)
 class ParamSpec:
     """One parameter: its dotted name, meaning (with unit), type and closed bounds."""
@@ -38,6 +42,10 @@ class ParamSpec:
 
     def check(self, value: Any) -> ParamValue:
         """Return ``value`` converted to this parameter's type, or raise ConfigError."""
+        if self.kind is StringList:
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise ConfigError(f"{self.name} = {value!r} must be a list of strings")
+            return StringList(value)
         if self.kind is float and isinstance(value, int | float) and not isinstance(value, bool):
             value = float(value)
         if not isinstance(value, self.kind) or (self.kind is int and isinstance(value, bool)):

@@ -42,6 +42,7 @@ import ruckig
 
 from scara_ros.core.limits import MotionLimits, scaling_error
 from scara_ros.core.model import ScaraModel, joint_error, joint_errors, joint_vector_error
+from scara_ros.core.names import MODES
 from scara_ros.core.plan import ALL_JOINTS, LateWaypoint, Plan, PlanResult, Segment
 from scara_ros.core.ruckig_calls import (
     DOFS,
@@ -60,7 +61,6 @@ from scara_ros.core.ruckig_calls import (
 )
 from scara_ros.core.sample import JointSample
 
-MODES = ("simultaneous", "sequential")
 _LATE_SLACK = 1e-9  # s: an arrival this close after its requested time is on time (rounding)
 
 

@@ -17,36 +17,25 @@ from __future__ import annotations
 
 import sys
 import threading
-import time
-from array import array
 from dataclasses import dataclass
 
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import String
-from std_srvs.srv import SetBool, Trigger
 
-from scara_interfaces.srv import Step
 from scara_ros.core.control import CONTROL_PARAMS, ComputedTorqueGains
-from scara_ros.core.controller import ArmController, ArmSnapshot, Ticket
+from scara_ros.core.controller import ArmController, ArmSnapshot
 from scara_ros.core.dynamics import DYNAMICS_PARAMS, ScaraDynamics
 from scara_ros.core.joint_trajectory import CONTROLLER_PARAMS, ControllerSettings
 from scara_ros.core.limits import MOTION_PARAMS, MotionLimits
-from scara_ros.core.model import JOINT_NAMES, ScaraModel, joint_errors, model_params
-from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.core.model import ScaraModel, joint_errors, model_params
 from scara_ros.core.pacing import Pacer, RealTimeMeter
 from scara_ros.core.params import ConfigError, ParamSpec
 from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
 from scara_ros.core.urdf import robot_urdf
-from scara_ros.dds import LATCHED
-from scara_ros.nodes.executor import Handover, PoolExecutor
-from scara_ros.nodes.motion_server import MotionServer
+from scara_ros.nodes.arm_interface import ArmInterface, answer, clock_now_ns
+from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.params import apply_live, declare, run
-from scara_ros.nodes.trajectory_controller import TrajectoryController
 
 PUBLISH_PARAMS = (
     ParamSpec(
@@ -72,8 +61,6 @@ SIMULATOR_PARAMS = (
     + CONTROLLER_PARAMS
 )
 PARAMS_FILES = ("arm.yaml", "dynamics.yaml", "simulator.yaml", "motion.yaml", "controller.yaml")
-SLIP_FRACTION = 0.9  # an achieved real-time factor below this share of the target: behind
-ANSWER_TIMEOUT_SEC = 5.0  # wall s a service waits for the physics loop to apply its command
 # s: how long a thread may hold the interpreter while another waits for it (Python's default
 # is 5 ms); the physics thread wakes at its deadlines and must not wait behind a busy thread
 GIL_SWITCH_INTERVAL = 0.001
@@ -89,34 +76,20 @@ class JointSimulatorNode(Node):
     def __init__(self) -> None:
         super().__init__("scara_joint_simulator")
         values = declare(self, SIMULATOR_PARAMS)
-        self.live = live = _LiveSettings.from_params(values)
-        geometry = live.limits.model
-        simulation = ArmSimulation(
-            ScaraDynamics.from_params(values, (geometry.l1, geometry.l2)),
-            live.gains,
-            live.settings,
-        )
+        self.live = live = LiveSettings.from_params(values)
+        simulation = ArmSimulation(dynamics(values, live), live.gains, live.settings)
         self.arm = ArmController(simulation, live.limits)
         self.clock_pub = None  # made and destroyed by the physics thread, after publish_clock
-        self.reported = ""
-        self.handover = Handover(self)  # the physics thread never logs itself
         self.meter = RealTimeMeter(simulation.time)
-        self.motion = MotionServer(self, self.arm)
-        self.trajectories = TrajectoryController(
-            self, self.arm, lambda: self.live.controller, self.clock_offset
+        self.interface = ArmInterface(
+            self,
+            self.arm,
+            robot_urdf(live.limits.model, values),
+            lambda: self.live.controller,
+            self.clock_offset,
         )
-        self.description_pub = self.create_publisher(String, "robot_description", LATCHED)
-        self.description_pub.publish(String(data=robot_urdf(geometry, values)))
         apply_live(self, SIMULATOR_PARAMS, values, self.reconfigure)
-        self.state_pub = self.create_publisher(JointState, "joint_states", 10)
-        self.state_msg = JointState(name=list(JOINT_NAMES))
-        self.status_pub = self.create_publisher(
-            DiagnosticStatus, "scara/simulator_status", LATCHED
-        )
-        self.create_service(Trigger, "scara/reset", self.reset)
-        self.create_service(SetBool, "scara/pause", self.pause)
-        self.create_service(Step, "scara/step", self.step)
-        self.publish_status(self.arm.snapshot)
+        self.interface.publish_status(self.arm.snapshot, self.meter, live.target_factor)
         self.stop = threading.Event()
         self.context.on_shutdown(self.stop_physics)
         self.physics = threading.Thread(target=self.run_physics, name="physics", daemon=True)
@@ -137,18 +110,26 @@ class JointSimulatorNode(Node):
             live = self.live
             snapshot = self.arm.tick(live.steps_per_tick)
             try:
-                self.publish_state(snapshot, live.publish_clock)
-                self.trajectories.publish_state(snapshot, self.state_msg.header.stamp)
-                if self.meter.update(snapshot.time, pacer.deadline) or (
-                    snapshot.failure != self.reported
-                ):
-                    self.publish_status(snapshot)
+                self.publish(snapshot, live, pacer.deadline)
             except Exception as error:
                 if not self.context.ok():
                     return  # the context shut down while publishing: the node is stopping
                 message = f"publishing failed: {error}"
-                self.handover(lambda text=message: self.get_logger().error(text))
+                self.interface.handover(lambda text=message: self.get_logger().error(text))
             pacer.next(live.period(snapshot.paused))
+
+    def publish(self, snapshot: ArmSnapshot, live: LiveSettings, deadline: float) -> None:
+        """The arm's state (on /clock's time while publish_clock), and its status when due."""
+        if live.publish_clock != (self.clock_pub is not None):
+            self.clock_pub = _toggled(self, self.clock_pub)
+        if self.clock_pub is None:
+            self.interface.publish_state(snapshot, self.wall_time_ns())
+        else:
+            sim_time = self.interface.publish_state(snapshot, round(snapshot.time * 1e9))
+            self.clock_pub.publish(Clock(clock=sim_time))
+        interface = self.interface
+        if self.meter.update(snapshot.time, deadline) or interface.status_due(snapshot):
+            interface.publish_status(snapshot, self.meter, live.target_factor)
 
     def stop_physics(self) -> None:
         self.stop.set()
@@ -156,25 +137,11 @@ class JointSimulatorNode(Node):
 
     def reconfigure(self, values: dict) -> None:
         """Apply live parameter values at the next step boundary, or raise ConfigError."""
-        live = _LiveSettings.from_params(values)
-        outcome = self.answer(self.arm.reconfigure(live.gains, live.settings, live.limits))
+        live = LiveSettings.from_params(values)
+        outcome = answer(self.arm, self.arm.reconfigure(live.gains, live.settings, live.limits))
         if not outcome.success:
             raise ConfigError(outcome.reason)
         self.live = live  # applied: the next request sees the new values
-
-    def publish_state(self, snapshot: ArmSnapshot, publish_clock: bool) -> None:
-        msg = self.state_msg  # one message, refilled: an idle arm's cost is mostly this
-        msg.position = array("d", snapshot.position)
-        msg.velocity = array("d", snapshot.velocity)
-        msg.effort = array("d", snapshot.effort)
-        if publish_clock != (self.clock_pub is not None):
-            self.clock_pub = _toggled(self, self.clock_pub)
-        if self.clock_pub is not None:
-            msg.header.stamp = _stamp(snapshot.time)
-            self.clock_pub.publish(Clock(clock=msg.header.stamp))
-        else:
-            _set_time(msg.header.stamp, self.wall_time_ns())
-        self.state_pub.publish(msg)
 
     def clock_offset(self) -> float:
         """The node's clock minus the simulated time (s): 0 while it publishes /clock."""
@@ -183,74 +150,7 @@ class JointSimulatorNode(Node):
         return self.wall_time_ns() * 1e-9 - self.arm.snapshot.time
 
     def wall_time_ns(self) -> int:
-        """The node's clock now (ns): the system clock, read directly unless ROS time (a
-        /clock from elsewhere) is active, since the node's clock costs more than the rest of
-        a tick."""
-        clock = self.get_clock()
-        return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
-
-    def publish_status(self, snapshot: ArmSnapshot) -> None:
-        """Report on the latched status topic: a failure, or how the simulation runs."""
-        failure = snapshot.failure
-        if failure and failure != self.reported:
-            self.handover(
-                lambda: self.get_logger().error(f"{failure}; holding the last finite state")
-            )
-        self.reported = failure
-        meter, target = self.meter, self.live.target_factor
-        values = {
-            "simulated_time": f"{snapshot.time:.3f}",
-            "real_time_factor": f"{meter.factor:.3f}",
-            "target_real_time_factor": f"{target:g}",
-            "behind": f"{meter.behind:.3f}",
-            "integrator": snapshot.integrator,
-            "paused": str(snapshot.paused).lower(),
-        }
-        if failure:
-            level, message = DiagnosticStatus.ERROR, failure
-        elif snapshot.paused:
-            level, message = DiagnosticStatus.OK, "paused"
-        elif 0.0 < meter.factor < SLIP_FRACTION * target:
-            level = DiagnosticStatus.WARN
-            message = f"behind: real-time factor {meter.factor:.2f} of {target:g}, time slips"
-        else:
-            level, message = DiagnosticStatus.OK, "running"
-        self.status_pub.publish(
-            DiagnosticStatus(
-                level=level,
-                name=self.get_name(),
-                message=message,
-                values=[KeyValue(key=key, value=value) for key, value in values.items()],
-            )
-        )
-
-    def reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        """Back to the configured initial state, running, holding it."""
-        outcome = self.answer(self.arm.reset())
-        response.success, response.message = outcome.success, outcome.reason
-        return response
-
-    def pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        """Pause (true) or resume (false) the physics; joint_states keep coming."""
-        outcome = self.answer(self.arm.pause(request.data))
-        response.success, response.message = outcome.success, outcome.reason
-        return response
-
-    def step(self, request: Step.Request, response: Step.Response) -> Step.Response:
-        """Advance the paused arm by ``request.steps`` physics steps; say the new time."""
-        outcome = self.answer(self.arm.step(request.steps))
-        response.success, response.message = outcome.success, outcome.reason
-        response.sim_time = _stamp(outcome.time)
-        return response
-
-    def answer(self, ticket: Ticket) -> Outcome:
-        """The outcome of a command, or a failure if the physics loop does not answer."""
-        outcome = ticket.wait(ANSWER_TIMEOUT_SEC)
-        if outcome is None:
-            snapshot = self.arm.snapshot
-            reason = f"the physics loop did not answer within {ANSWER_TIMEOUT_SEC:g} s"
-            return Outcome(ErrorCode.STOPPED, reason, snapshot.time, snapshot.position)
-        return outcome
+        return clock_now_ns(self)
 
     def destroy_node(self) -> None:
         self.stop_physics()
@@ -258,8 +158,14 @@ class JointSimulatorNode(Node):
         super().destroy_node()
 
 
+def dynamics(values: dict, live: LiveSettings) -> ScaraDynamics:
+    """The arm's dynamics from the parameter ``values`` (its geometry from ``live``)."""
+    geometry = live.limits.model
+    return ScaraDynamics.from_params(values, (geometry.l1, geometry.l2))
+
+
 @dataclass(frozen=True)
-class _LiveSettings:
+class LiveSettings:
     """What the simulator builds from its parameters, each checked (ConfigError if bad)."""
 
     limits: MotionLimits
@@ -272,7 +178,7 @@ class _LiveSettings:
     target_factor: float  # the real-time factor asked for (0: as fast as possible)
 
     @classmethod
-    def from_params(cls, values: dict) -> _LiveSettings:
+    def from_params(cls, values: dict) -> LiveSettings:
         geometry = ScaraModel.from_params(values)
         settings = SimulationSettings.from_params(values)
         problem = joint_errors(geometry, [settings.initial_positions])[0]
@@ -313,16 +219,6 @@ def _pacing(values: dict, dt: float) -> tuple[int, float]:
         )
     factor = values["real_time_factor"]
     return steps, (steps * dt / factor if factor > 0 else 0.0)
-
-
-def _stamp(seconds: float) -> Time:
-    stamp = Time()
-    _set_time(stamp, round(seconds * 1e9))
-    return stamp
-
-
-def _set_time(stamp: Time, nanoseconds: int) -> None:
-    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
 
 
 def executor() -> PoolExecutor:

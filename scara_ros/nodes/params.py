@@ -24,7 +24,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from scara_ros.core.params import ConfigError, ParamSpec, ParamValue, config_path
+from scara_ros.core.params import ConfigError, ParamSpec, ParamValue, StringList, config_path
 from scara_ros.dds import use_scara_profile
 
 RCLError = rclpy_implementation.RCLError
@@ -37,6 +37,7 @@ _ROS_TYPES = {
     str: Parameter.Type.STRING,
     bool: Parameter.Type.BOOL,
     list: Parameter.Type.DOUBLE_ARRAY,
+    StringList: Parameter.Type.STRING_ARRAY,
 }
 
 
@@ -62,7 +63,9 @@ def declare(node: Node, specs: Iterable[ParamSpec]) -> dict[str, ParamValue]:
             value = parameter.value
         except ParameterUninitializedException:
             continue
-        values[spec.name] = list(value) if spec.kind is list else value
+        if value is None:  # declared, not set
+            continue
+        values[spec.name] = list(value) if spec.kind in (list, StringList) else value
     return values
 
 

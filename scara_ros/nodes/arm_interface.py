@@ -1,0 +1,171 @@
+"""One simulated arm's ROS interface, for the single-arm simulator and for each arm of a fleet.
+
+On its node, with relative names (a namespace moves them with the arm): ``joint_states``,
+the latched ``scara/simulator_status`` and ``robot_description``, the services
+``scara/reset``, ``scara/pause`` and ``scara/step``, the motion actions and topics
+(:mod:`scara_ros.nodes.motion_server`) and the trajectory controller
+(:mod:`scara_ros.nodes.trajectory_controller`). The physics thread hands it each snapshot.
+"""
+
+from __future__ import annotations
+
+import time
+from array import array
+from collections.abc import Callable
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import SetBool, Trigger
+
+from scara_interfaces.srv import Step
+from scara_ros.core.controller import ArmController, ArmSnapshot, Ticket
+from scara_ros.core.joint_trajectory import ControllerSettings
+from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.core.pacing import RealTimeMeter
+from scara_ros.dds import LATCHED
+from scara_ros.nodes.executor import Handover
+from scara_ros.nodes.motion_server import MotionServer
+from scara_ros.nodes.trajectory_controller import TrajectoryController
+
+SLIP_FRACTION = 0.9  # an achieved real-time factor below this share of the target: behind
+ANSWER_TIMEOUT_SEC = 5.0  # wall s a service waits for the physics loop to apply its command
+
+
+class ArmInterface:
+    """The topics, services and actions of ``arm`` on ``node``; see the module.
+
+    ``controller`` gives the trajectory controller's settings in force and ``clock_offset``
+    the node's clock minus the arm's simulated time (s).
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        arm: ArmController,
+        urdf: str,
+        controller: Callable[[], ControllerSettings],
+        clock_offset: Callable[[], float],
+    ) -> None:
+        self.node, self.arm = node, arm
+        self.handover = Handover(node)  # the physics thread never logs itself
+        self.reported = ""  # the failure last reported
+        self.motion = MotionServer(node, arm)
+        self.trajectories = TrajectoryController(node, arm, controller, clock_offset)
+        node.create_publisher(String, "robot_description", LATCHED).publish(String(data=urdf))
+        self.state_pub = node.create_publisher(JointState, "joint_states", 10)
+        self.state_msg = JointState(name=list(JOINT_NAMES))
+        self.status_pub = node.create_publisher(
+            DiagnosticStatus, "scara/simulator_status", LATCHED
+        )
+        node.create_service(Trigger, "scara/reset", self.reset)
+        node.create_service(SetBool, "scara/pause", self.pause)
+        node.create_service(Step, "scara/step", self.step)
+
+    # --- the physics thread --------------------------------------------------------------
+
+    def publish_state(self, snapshot: ArmSnapshot, stamp_ns: int) -> Time:
+        """Publish joint_states (and controller_state when due) stamped ``stamp_ns``."""
+        msg = self.state_msg  # one message, refilled: an idle arm's cost is mostly this
+        msg.position = array("d", snapshot.position)
+        msg.velocity = array("d", snapshot.velocity)
+        msg.effort = array("d", snapshot.effort)
+        set_time(msg.header.stamp, stamp_ns)
+        self.state_pub.publish(msg)
+        self.trajectories.publish_state(snapshot, msg.header.stamp)
+        return msg.header.stamp
+
+    def status_due(self, snapshot: ArmSnapshot) -> bool:
+        """True if the arm's failure changed since the last report."""
+        return snapshot.failure != self.reported
+
+    def publish_status(self, snapshot: ArmSnapshot, meter: RealTimeMeter, target: float) -> None:
+        """Report on the latched status topic: a failure, or how the simulation runs at
+        ``meter``'s real-time factor against ``target``."""
+        failure = snapshot.failure
+        if failure and failure != self.reported:
+            logger = self.node.get_logger()
+            self.handover(lambda: logger.error(f"{failure}; holding the last finite state"))
+        self.reported = failure
+        values = {
+            "simulated_time": f"{snapshot.time:.3f}",
+            "real_time_factor": f"{meter.factor:.3f}",
+            "target_real_time_factor": f"{target:g}",
+            "behind": f"{meter.behind:.3f}",
+            "integrator": snapshot.integrator,
+            "paused": str(snapshot.paused).lower(),
+        }
+        if failure:
+            level, message = DiagnosticStatus.ERROR, failure
+        elif snapshot.paused:
+            level, message = DiagnosticStatus.OK, "paused"
+        elif 0.0 < meter.factor < SLIP_FRACTION * target:
+            level = DiagnosticStatus.WARN
+            message = f"behind: real-time factor {meter.factor:.2f} of {target:g}, time slips"
+        else:
+            level, message = DiagnosticStatus.OK, "running"
+        self.status_pub.publish(
+            DiagnosticStatus(
+                level=level,
+                name=self.node.get_fully_qualified_name(),
+                message=message,
+                values=[KeyValue(key=key, value=value) for key, value in values.items()],
+            )
+        )
+
+    # --- services ------------------------------------------------------------------------
+
+    def reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Back to the configured initial state, running, holding it."""
+        outcome = self.answer(self.arm.reset())
+        response.success, response.message = outcome.success, outcome.reason
+        return response
+
+    def pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        """Pause (true) or resume (false) the physics; joint_states keep coming."""
+        outcome = self.answer(self.arm.pause(request.data))
+        response.success, response.message = outcome.success, outcome.reason
+        return response
+
+    def step(self, request: Step.Request, response: Step.Response) -> Step.Response:
+        """Advance the paused arm by ``request.steps`` physics steps; say the new time."""
+        outcome = self.answer(self.arm.step(request.steps))
+        response.success, response.message = outcome.success, outcome.reason
+        response.sim_time = stamp(outcome.time)
+        return response
+
+    def answer(self, ticket: Ticket) -> Outcome:
+        """The outcome of a command, or a failure if the physics loop does not answer."""
+        return answer(self.arm, ticket)
+
+
+def answer(arm: ArmController, ticket: Ticket) -> Outcome:
+    """The outcome of a command to ``arm``, or a failure if its physics loop does not answer
+    within ANSWER_TIMEOUT_SEC."""
+    outcome = ticket.wait(ANSWER_TIMEOUT_SEC)
+    if outcome is None:
+        snapshot = arm.snapshot
+        reason = f"the physics loop did not answer within {ANSWER_TIMEOUT_SEC:g} s"
+        return Outcome(ErrorCode.STOPPED, reason, snapshot.time, snapshot.position)
+    return outcome
+
+
+def clock_now_ns(node: Node) -> int:
+    """``node``'s clock now (ns): the system clock, read directly unless ROS time (a /clock
+    from elsewhere) is active, since the node's clock costs more than the rest of a tick."""
+    clock = node.get_clock()
+    return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
+
+
+def stamp(seconds: float) -> Time:
+    """A stamp of ``seconds``."""
+    result = Time()
+    set_time(result, round(seconds * 1e9))
+    return result
+
+
+def set_time(stamp: Time, nanoseconds: int) -> None:
+    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)
