@@ -28,7 +28,7 @@ setup(
             "scara_joint_simulator = scara_ros.nodes.joint_simulator:main",
             "scara_fleet_simulator = scara_ros.nodes.fleet_simulator:main",
             "scara_paper = scara_ros.paper:main",
-            "scara = scara_ros.cli:main",
+            "scara = scara_ros.cli:entry_point",
             "scara_keystore = scara_ros.keystore:main",
             "scara_panel = scara_ros.nodes.panel:main",
         ],

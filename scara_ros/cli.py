@@ -8,6 +8,7 @@ rclpy, so ``--help`` is quick); :mod:`scara_ros.cli_commands` does the work.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Any
 
@@ -136,5 +137,17 @@ def main(argv: list[str] | None = None) -> int:
         return INTERRUPTED
 
 
+def entry_point() -> None:
+    """The ``scara`` console script: ``main``, then, once the output is flushed, exit without
+    the interpreter's teardown of rclpy and Fast DDS (0.15 s here; the nodes are already
+    destroyed). ``scara paper`` exits as usual: it writes files."""
+    code = main()
+    if sys.argv[1:2] == ["paper"]:
+        sys.exit(code)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry_point()

@@ -15,32 +15,26 @@ import sys
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import rclpy
-from action_msgs.msg import GoalStatus
-from rclpy.action import ActionClient
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
 
-from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
 from scara_ros.cli import FAILED, INTERRUPTED, NO_NODE, OK
-from scara_ros.client import POLL_SEC, call_service, spin_until_done
-from scara_ros.core.kinematics import forward
-from scara_ros.core.model import (
-    JOINT_NAMES,
-    JOINT_UNITS,
-    ScaraModel,
-    joint_vector_error,
-    load_model,
-)
+from scara_ros.client import POLL_SEC, call_service, spin_until_done, wait_until
+from scara_ros.core.names import JOINT_NAMES, JOINT_UNITS
 from scara_ros.dds import use_scara_profile
 from scara_ros.nodes.params import RCLError
 from scara_ros.processes import NODES, PANEL, start_nodes, stop_nodes
+
+if TYPE_CHECKING:  # actions and numpy are imported where used: `scara ik` starts faster
+    from rclpy.action import ActionClient
+    from sensor_msgs.msg import JointState
+
+    from scara_ros.core.model import ScaraModel
 
 STOP_TIMEOUT_SEC = 10.0  # bringup: how long children get to exit after SIGINT
 SILENCE_SEC = 2.0  # move: no feedback for this long means the action server is gone
@@ -84,7 +78,7 @@ class Ros:
     def call(self, srv_type: Any, name: str, request: Any) -> Any:
         """Call service ``name``; raise CliError (exit 3) if it is missing or silent."""
         client = self.node.create_client(srv_type, name)
-        if not client.wait_for_service(timeout_sec=self.timeout):
+        if not wait_until(client.service_is_ready, self.timeout):
             raise CliError(f"no {name} service: {HINT}", NO_NODE)
         answer = call_service(self.executor, client, request, self.timeout)
         if answer is None:
@@ -93,8 +87,10 @@ class Ros:
 
     def action_client(self, action_type: Any, name: str) -> ActionClient:
         """An action client whose server is up; raise CliError (exit 3) if there is none."""
+        from rclpy.action import ActionClient
+
         client = ActionClient(self.node, action_type, name)
-        if not client.wait_for_server(timeout_sec=self.timeout):
+        if not wait_until(client.server_is_ready, self.timeout):
             raise CliError(f"no {name} action server: {HINT}", NO_NODE)
         return client
 
@@ -147,8 +143,13 @@ def pose_text(position: Sequence[float], yaw: float) -> str:
 
 
 def matrix_text(values: Sequence[float], columns: int) -> str:
-    rows = np.reshape(values, (-1, columns))
-    return "\n".join("  " + " ".join(f"{v:10.6f}" for v in row) for row in rows)
+    return "\n".join("  " + " ".join(f"{v:10.6f}" for v in row) for row in rows(values, columns))
+
+
+def rows(values: Sequence[float], columns: int) -> list[list[float]]:
+    """A row-major matrix of ``columns`` columns as a list of rows."""
+    values = list(values)
+    return [values[start : start + columns] for start in range(0, len(values), columns)]
 
 
 def emit(args: argparse.Namespace, data: dict[str, Any], text: str) -> None:
@@ -174,8 +175,8 @@ def ik_request(
 
 
 def run_ik(args: argparse.Namespace) -> int:
-    request = ik_request((args.x, args.y, args.z), args.yaw, args.elbow, args.method)
-    with ros_session(args) as ros:
+    with ros_session(args) as ros:  # discovery runs on DDS's threads while messages load
+        request = ik_request((args.x, args.y, args.z), args.yaw, args.elbow, args.method)
         response = ros.call(SolveIK, "/scara/solve_ik", request)
     refused(response)
     positions = list(response.solution.position)
@@ -196,13 +197,13 @@ def run_fk(args: argparse.Namespace) -> int:
 
 
 def run_jacobian(args: argparse.Namespace) -> int:
-    request = ComputeJacobian.Request(positions=joint_values(args))
     with ros_session(args) as ros:
+        request = ComputeJacobian.Request(positions=joint_values(args))
         response = ros.call(ComputeJacobian, "/scara/compute_jacobian", request)
     refused(response)
     data = {
-        "jacobian": np.reshape(response.jacobian, (6, 4)).tolist(),
-        "direct_jacobian": np.reshape(response.direct_jacobian, (3, 3)).tolist(),
+        "jacobian": rows(response.jacobian, 4),
+        "direct_jacobian": rows(response.direct_jacobian, 3),
         "determinant": response.determinant,
         "manipulability": response.manipulability,
         "singular": response.singular,
@@ -229,6 +230,8 @@ def arm_name(args: argparse.Namespace, name: str) -> str:
 
 def move_goal(args: argparse.Namespace) -> tuple[Any, str, Any]:
     """(action type, action name, goal) for --joints or --pose."""
+    from scara_interfaces.action import MoveJoints, MoveToPose
+
     common = {"mode": args.mode, "velocity_scaling": args.scaling}
     if args.joints is not None:
         goal = MoveJoints.Goal(positions=args.joints, **common)
@@ -242,6 +245,8 @@ def rejection_reason(args: argparse.Namespace) -> str:
     """Why the default arm model would refuse these joint targets, if it would."""
     if args.joints is None or len(args.joints) != len(JOINT_NAMES):
         return ""
+    from scara_ros.core.model import joint_vector_error, load_model
+
     reason = joint_vector_error(load_model(), args.joints)
     return f": {reason}" if reason else ""
 
@@ -299,6 +304,8 @@ def cancel_goal(ros: Ros, handle: Any, result: Any) -> None:
 
 
 def report_result(args: argparse.Namespace, response: Any) -> int:
+    from action_msgs.msg import GoalStatus
+
     result = response.result
     status = {GoalStatus.STATUS_SUCCEEDED: "succeeded", GoalStatus.STATUS_ABORTED: "aborted"}
     data = {
@@ -318,8 +325,8 @@ def report_result(args: argparse.Namespace, response: Any) -> int:
 
 
 def run_move(args: argparse.Namespace) -> int:
-    action_type, name, goal = move_goal(args)
     with ros_session(args) as ros:
+        action_type, name, goal = move_goal(args)
         client = ros.action_client(action_type, name)
         if args.pose is not None:
             request = ik_request(args.pose, args.yaw, args.elbow)
@@ -343,6 +350,10 @@ def run_move(args: argparse.Namespace) -> int:
 
 
 def state_data(message: JointState, model: ScaraModel) -> dict[str, Any]:
+    import numpy as np
+
+    from scara_ros.core.kinematics import forward
+
     position, yaw = forward(model, np.array(message.position[:4], dtype=float))
     return {
         "joint_names": list(message.name),
@@ -370,6 +381,10 @@ def state_table(data: dict[str, Any]) -> str:
 
 
 def run_state(args: argparse.Namespace) -> int:
+    from sensor_msgs.msg import JointState
+
+    from scara_ros.core.model import load_model
+
     model = load_model()
     latest: list[JointState] = []
     with ros_session(args) as ros:

@@ -9,6 +9,7 @@ arguments reuses one generator: round trips stay at transport cost.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 from rclpy.client import Client
@@ -16,7 +17,19 @@ from rclpy.executors import Executor
 from rclpy.task import Future
 
 POLL_SEC = 0.05
+DISCOVERY_POLL_SEC = 0.01  # rclpy's wait_for_service sleeps 0.25 s at once: a quarter second
 RESEND_SEC = 1.0  # an idempotent request unanswered this long is sent again
+
+
+def wait_until(ready: Callable[[], bool], timeout_sec: float) -> bool:
+    """Poll ``ready`` (a client's ``service_is_ready``, an action client's
+    ``server_is_ready``: discovery runs on DDS's threads) until True or ``timeout_sec``."""
+    deadline = time.monotonic() + timeout_sec
+    while not ready():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(DISCOVERY_POLL_SEC)
+    return True
 
 
 def spin_until_done(executor: Executor, future: Future, timeout_sec: float) -> bool:
