@@ -28,6 +28,7 @@ from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.pacing import RealTimeMeter
 from scara_ros.dds import LATCHED
 from scara_ros.nodes.executor import Handover
+from scara_ros.nodes.listened import Listened
 from scara_ros.nodes.motion_server import MotionServer
 from scara_ros.nodes.trajectory_controller import TrajectoryController
 
@@ -57,6 +58,7 @@ class ArmInterface:
         self.trajectories = TrajectoryController(node, arm, controller, clock_offset)
         node.create_publisher(String, "robot_description", LATCHED).publish(String(data=urdf))
         self.state_pub = node.create_publisher(JointState, "joint_states", 10)
+        self.states_listened = Listened(self.state_pub)
         self.state_msg = JointState(name=list(JOINT_NAMES))
         self.status_pub = node.create_publisher(
             DiagnosticStatus, "scara/simulator_status", LATCHED
@@ -68,13 +70,15 @@ class ArmInterface:
     # --- the physics thread --------------------------------------------------------------
 
     def publish_state(self, snapshot: ArmSnapshot, stamp_ns: int) -> Time:
-        """Publish joint_states (and controller_state when due) stamped ``stamp_ns``."""
+        """Publish joint_states (and controller_state when due) stamped ``stamp_ns``, each
+        only while subscribed (a volatile topic: nobody could tell otherwise)."""
         msg = self.state_msg  # one message, refilled: an idle arm's cost is mostly this
-        msg.position = array("d", snapshot.position)
-        msg.velocity = array("d", snapshot.velocity)
-        msg.effort = array("d", snapshot.effort)
         set_time(msg.header.stamp, stamp_ns)
-        self.state_pub.publish(msg)
+        if self.states_listened():
+            msg.position = array("d", snapshot.position)
+            msg.velocity = array("d", snapshot.velocity)
+            msg.effort = array("d", snapshot.effort)
+            self.state_pub.publish(msg)
         self.trajectories.publish_state(snapshot, msg.header.stamp)
         return msg.header.stamp
 

@@ -14,12 +14,15 @@ together (:class:`scara_ros.core.fleet.FleetSimulation`).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import re
 import sys
 import threading
 
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from scara_ros.core.controller import ArmController, ArmSnapshot
 from scara_ros.core.fleet import FleetSimulation
@@ -51,6 +54,9 @@ FLEET_PARAMS = (
     ),
 )
 FLEET_PARAMS_FILES = (*PARAMS_FILES, "fleet.yaml")
+ARMS_PER_EXECUTOR = 25  # see serve()
+THREADS_PER_EXECUTOR = 4  # goals overlapping in preemptions and cancels, services
+NO_TYPE_DESCRIPTION_SERVICE = Parameter("start_type_description_service", value=False)
 _NAMESPACE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
 
 
@@ -133,6 +139,7 @@ class FleetSimulatorNode(Node):
             context=self.context,
             use_global_arguments=False,  # a __ns remap is the fleet's, not each arm's
             start_parameter_services=False,
+            parameter_overrides=[NO_TYPE_DESCRIPTION_SERVICE],  # one entity less per arm
         )
 
     def _offset(self, arm: ArmController):
@@ -197,11 +204,36 @@ def _live(values: dict) -> LiveSettings:
 
 
 def serve(node: FleetSimulatorNode) -> None:
-    """Spin the fleet's node and its arms' nodes in one executor until shutdown."""
-    executor = PoolExecutor(num_threads=8)
-    for each in (node, *node.arm_nodes):
-        executor.add_node(each)
-    executor.spin()
+    """Spin the fleet's node, and its arms' nodes in executors of ARMS_PER_EXECUTOR arms on
+    threads of their own, until shutdown.
+
+    rclpy's executor rebuilds its whole wait set in Python at every wake-up: one executor
+    for 100 arms (1 400 entities) held the interpreter for 31 % of the time while 10 arms
+    took goals, and the physics thread fell behind.
+    """
+    arms = node.arm_nodes
+    groups = [arms[k : k + ARMS_PER_EXECUTOR] for k in range(0, len(arms), ARMS_PER_EXECUTOR)]
+    executors = [PoolExecutor(num_threads=THREADS_PER_EXECUTOR) for _ in groups]
+    threads = []
+    for executor, group in zip(executors, groups, strict=True):
+        for arm_node in group:
+            executor.add_node(arm_node)
+        threads.append(threading.Thread(target=_spin, args=(executor,), name="arm executor"))
+        threads[-1].start()
+    fleet_executor = PoolExecutor(num_threads=2)
+    fleet_executor.add_node(node)
+    try:
+        fleet_executor.spin()
+    finally:
+        for executor in (fleet_executor, *executors):
+            executor.shutdown(timeout_sec=1.0)
+        for thread in threads:
+            thread.join(timeout=5.0)
+
+
+def _spin(executor: PoolExecutor) -> None:
+    with contextlib.suppress(ExternalShutdownException):  # the process is stopping
+        executor.spin()
 
 
 def main(args: list[str] | None = None) -> None:

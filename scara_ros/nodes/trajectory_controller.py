@@ -43,6 +43,7 @@ from scara_ros.core.joint_trajectory import (
 from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.nodes.goals import AcceptedGoals
+from scara_ros.nodes.listened import Listened
 
 
 @dataclass(frozen=True)
@@ -94,6 +95,7 @@ class TrajectoryController:
         )
         node.create_service(QueryTrajectoryState, f"{name}/query_state", self.query_state)
         self.state_slot = -1  # the last published stamp in units of the state period
+        self.state_listened = Listened(self.state_pub)
         self.state_msg = JointTrajectoryControllerState(  # refilled by the physics thread
             joint_names=list(JOINT_NAMES), speed_scaling_factor=1.0
         )
@@ -251,8 +253,8 @@ class TrajectoryController:
         would wake the executor, whose wait-set rebuild costs more than the message.
         """
         slot = (stamp.sec * 10**9 + stamp.nanosec) * self.settings().state_publish_rate // 10**9
-        if slot == self.state_slot:
-            return
+        if slot == self.state_slot or not self.state_listened():
+            return  # not due, or nobody listens: a fleet's arms skip the costly message
         self.state_slot = slot
         state = self.state_msg
         _fill_points((state.reference, state.feedback, state.error), snapshot)

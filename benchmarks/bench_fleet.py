@@ -1,0 +1,133 @@
+"""A fleet of arms in one scara_fleet_simulator process, against one process per arm.
+
+For 10 arms (all moving), 100 idle arms and 100 arms of which 10 move (1 kHz physics,
+100 Hz joint_states each): the rate of every arm's /joint_states at subscribers in other
+processes (one listener process per 100 arms, raw messages), moves running back and forth,
+and the fleet's CPU seconds per second per arm; then the same for one idle single-arm
+simulator process, the baseline of the ratio. Targets (issue 13): at 100 arms every arm at
+least 95 % of its rate; CPU per idle arm at most a tenth of one single-arm process.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from bench_many_simulators import cpu_seconds, start_listener, stop
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
+
+from scara_interfaces.action import MoveJoints
+from scara_ros.client import spin_for, spin_until_done
+from scara_ros.dds import isolate_dds
+
+BIN = Path(sys.executable).parent
+CASES = ((10, 10), (100, 0), (100, 10))  # (arms, of which moving during the window)
+ARMS_PER_LISTENER = 100  # one listener: fewer processes compete for the 2 cores
+RATE_HZ, WINDOW_SEC = 100.0, 10.0
+TARGETS = ([0.6, 1.1, 0.1, -0.5], [0.0, 0.5, 0.0, 0.0])  # back and forth
+
+
+def fleet_process(names: list[str]) -> subprocess.Popen:
+    arms = f"arms:=[{', '.join(names)}]"
+    command = [str(BIN / "scara_fleet_simulator"), "--ros-args", "-p", arms]
+    return subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+class Mover:
+    """Keeps a move running on one arm, alternating between two targets."""
+
+    def __init__(self, node, namespace: str) -> None:
+        self.client = ActionClient(node, MoveJoints, f"{namespace}/scara/move_joints")
+        self.result = None
+        self.count = 0
+
+    def keep_moving(self, executor) -> None:
+        if self.result is None or self.result.done():
+            goal = MoveJoints.Goal(positions=TARGETS[self.count % 2])
+            sent = self.client.send_goal_async(goal)
+            if spin_until_done(executor, sent, 5.0) and sent.result().accepted:
+                self.result = sent.result().get_result_async()
+                self.count += 1
+
+
+def measure_fleet(executor, node, size: int, moving: int) -> float:
+    names = [f"fleet/arm{i}" for i in range(size)]
+    namespaces = [f"/{name}" for name in names]
+    fleet = fleet_process(names)
+    groups = [namespaces[k : k + ARMS_PER_LISTENER] for k in range(0, size, ARMS_PER_LISTENER)]
+    listeners = [start_listener(group) for group in groups]
+    movers = [Mover(node, namespace) for namespace in namespaces[:moving]]
+    try:
+        for mover in movers:
+            assert mover.client.wait_for_server(timeout_sec=60)
+        for listener in listeners:
+            assert listener.stdout.readline().strip() == "counting"
+        cpu0, start = cpu_seconds(fleet.pid), time.monotonic()
+        while time.monotonic() - start < WINDOW_SEC:
+            for mover in movers:
+                mover.keep_moving(executor)
+            spin_for(executor, 0.05)
+        cpu = (cpu_seconds(fleet.pid) - cpu0) / (time.monotonic() - start)
+        rates: dict[str, float] = {}
+        for listener in listeners:
+            rates.update(json.loads(listener.stdout.readline()))
+        moves = sum(mover.count for mover in movers)
+        low = min(rates.values())
+        print(
+            f"fleet of {size:3d} arms ({moving} moving, {moves} moves): rate min {low:6.1f} Hz,"
+            f" mean {sum(rates.values()) / size:6.1f} Hz (every arm >= 95 %:"
+            f" {low >= 0.95 * RATE_HZ}); CPU {cpu:.3f} s/s, {cpu / size:.4f} s/s per arm",
+            flush=True,
+        )
+        return cpu / size
+    finally:
+        for process in [fleet, *listeners]:
+            stop(process)
+
+
+def measure_single(executor) -> float:
+    process = subprocess.Popen(
+        [str(BIN / "scara_joint_simulator"), "--ros-args", "-r", "__ns:=/single"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    listener = start_listener(["/single"])
+    try:
+        assert listener.stdout.readline().strip() == "counting"
+        cpu0, start = cpu_seconds(process.pid), time.monotonic()
+        spin_for(executor, WINDOW_SEC)
+        cpu = (cpu_seconds(process.pid) - cpu0) / (time.monotonic() - start)
+        listener.stdout.readline()
+        print(f"one single-arm process, idle: CPU {cpu:.4f} s/s", flush=True)
+        return cpu
+    finally:
+        for each in (process, listener):
+            stop(each)
+
+
+def main() -> None:
+    isolate_dds()
+    rclpy.init()
+    node = rclpy.create_node("bench_fleet")
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        single = measure_single(executor)
+        per_arm = {case: measure_fleet(executor, node, *case) for case in CASES}
+        for (size, moving), cost in per_arm.items():
+            print(
+                f"fleet of {size} arms, {moving} moving: CPU per arm {cost / single:.3f} x one"
+                " single-arm process (target: <= 0.1 per idle arm)"
+            )
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
