@@ -1,6 +1,6 @@
 """A fleet of arms in one scara_fleet_simulator process, against one process per arm.
 
-For 10 arms (all moving), 100 idle arms and 100 arms of which 10 move (1 kHz physics,
+For fleets of 10 to 100 arms, idle or with 10 moving (1 kHz physics,
 100 Hz joint_states each): the rate of every arm's /joint_states at subscribers in other
 processes (one listener process per 100 arms, raw messages), moves running back and forth,
 and the fleet's CPU seconds per second per arm; then the same for one idle single-arm
@@ -26,9 +26,13 @@ from scara_ros.client import spin_for, spin_until_done
 from scara_ros.dds import isolate_dds
 
 BIN = Path(sys.executable).parent
-CASES = ((10, 10), (100, 0), (100, 10))  # (arms, of which moving during the window)
+CASES = ((10, 10), (25, 0), (50, 0), (50, 10), (100, 0), (100, 10))  # (arms, moving)
 ARMS_PER_LISTENER = 100  # one listener: fewer processes compete for the 2 cores
 RATE_HZ, WINDOW_SEC = 100.0, 10.0
+# A new participant keeps the fleet's DDS threads busy (a core at 100 arms) for tens of
+# seconds while the fleet's endpoints are sent to it: the window starts once the fleet's CPU
+# stays below SETTLED_CPU (s/s) for a DISCOVERY_POLL_SEC window, or after DISCOVERY_MAX_SEC.
+SETTLED_CPU, DISCOVERY_POLL_SEC, DISCOVERY_MAX_SEC = 0.6, 3.0, 60.0
 TARGETS = ([0.6, 1.1, 0.1, -0.5], [0.0, 0.5, 0.0, 0.0])  # back and forth
 
 
@@ -60,12 +64,15 @@ def measure_fleet(executor, node, size: int, moving: int) -> float:
     namespaces = [f"/{name}" for name in names]
     fleet = fleet_process(names)
     groups = [namespaces[k : k + ARMS_PER_LISTENER] for k in range(0, size, ARMS_PER_LISTENER)]
-    listeners = [start_listener(group) for group in groups]
+    listeners = [start_listener(group, settle=-1.0) for group in groups]
     movers = [Mover(node, namespace) for namespace in namespaces[:moving]]
     try:
         for mover in movers:
             assert mover.client.wait_for_server(timeout_sec=60)
+        settled = wait_for_discovery(executor, fleet.pid)
         for listener in listeners:
+            listener.stdin.write("count\n")
+            listener.stdin.flush()
             assert listener.stdout.readline().strip() == "counting"
         cpu0, start = cpu_seconds(fleet.pid), time.monotonic()
         while time.monotonic() - start < WINDOW_SEC:
@@ -79,7 +86,8 @@ def measure_fleet(executor, node, size: int, moving: int) -> float:
         moves = sum(mover.count for mover in movers)
         low = min(rates.values())
         print(
-            f"fleet of {size:3d} arms ({moving} moving, {moves} moves): rate min {low:6.1f} Hz,"
+            f"fleet of {size:3d} arms ({moving} moving, {moves} moves; discovery settled after"
+            f" {settled:.0f} s): rate min {low:6.1f} Hz,"
             f" mean {sum(rates.values()) / size:6.1f} Hz (every arm >= 95 %:"
             f" {low >= 0.95 * RATE_HZ}); CPU {cpu:.3f} s/s, {cpu / size:.4f} s/s per arm",
             flush=True,
@@ -88,6 +96,17 @@ def measure_fleet(executor, node, size: int, moving: int) -> float:
     finally:
         for process in [fleet, *listeners]:
             stop(process)
+
+
+def wait_for_discovery(executor, pid: int) -> float:
+    """Spin until process ``pid`` uses less than SETTLED_CPU; the seconds it took."""
+    start = time.monotonic()
+    while time.monotonic() - start < DISCOVERY_MAX_SEC:
+        cpu0, window_start = cpu_seconds(pid), time.monotonic()
+        spin_for(executor, DISCOVERY_POLL_SEC)
+        if (cpu_seconds(pid) - cpu0) / (time.monotonic() - window_start) < SETTLED_CPU:
+            break
+    return time.monotonic() - start
 
 
 def measure_single(executor) -> float:

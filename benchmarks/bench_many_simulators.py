@@ -17,6 +17,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -32,6 +33,7 @@ SIMULATOR = str(Path(sys.executable).parent / "scara_joint_simulator")
 COUNTS = (1, 8, 16, 32)
 RATE_HZ, WINDOW_SEC = 100.0, 10.0
 ARMS_PER_LISTENER = 8
+SETTLE_SEC = 3.0  # s a listener waits, once it hears every arm, before counting
 TICKS_PER_SEC = os.sysconf("SC_CLK_TCK")
 
 
@@ -75,12 +77,14 @@ def stop(process: subprocess.Popen) -> None:
         process.kill()
 
 
-def start_listener(namespaces: list[str]) -> subprocess.Popen:
-    command = [sys.executable, __file__, "--listen", *namespaces]
-    return subprocess.Popen(command, stdout=subprocess.PIPE, text=True)
+def start_listener(namespaces: list[str], settle: float = SETTLE_SEC) -> subprocess.Popen:
+    """A listener process for ``namespaces`` that starts counting ``settle`` s after it has
+    heard from each, or, with a negative ``settle``, once a line comes on its stdin."""
+    command = [sys.executable, __file__, "--listen", str(settle), *namespaces]
+    return subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
 
 
-def listen(namespaces: list[str]) -> None:
+def listen(settle: float, namespaces: list[str]) -> None:
     """Count raw /joint_states messages of ``namespaces``; print 'counting' when the window
     starts and, at its end, the rate of each (JSON)."""
     rclpy.init()
@@ -101,7 +105,13 @@ def listen(namespaces: list[str]) -> None:
     deadline = time.monotonic() + 60.0
     while not all(counts.values()) and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.05)
-    spin_for(executor, 3.0)  # discovery and start-up settle
+    if settle >= 0.0:
+        spin_for(executor, settle)  # discovery and start-up settle
+    else:
+        told = threading.Event()
+        threading.Thread(target=lambda: (sys.stdin.readline(), told.set()), daemon=True).start()
+        while not told.is_set():
+            executor.spin_once(timeout_sec=0.05)
     counts.update(dict.fromkeys(namespaces, 0))
     print("counting", flush=True)
     start = time.monotonic()
@@ -145,7 +155,7 @@ def measure(executor, node, count: int) -> None:
 
 def main() -> None:
     if sys.argv[1:2] == ["--listen"]:
-        listen(sys.argv[2:])
+        listen(float(sys.argv[2]), sys.argv[3:])
         return
     isolate_dds()
     rclpy.init()

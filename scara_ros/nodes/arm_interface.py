@@ -157,6 +157,16 @@ def answer(arm: ArmController, ticket: Ticket) -> Outcome:
     return outcome
 
 
+def report_publishing_failure(node: Node, handover: Handover, error: Exception) -> bool:
+    """Log, through ``handover``, that the physics thread failed to publish; False if the
+    node is stopping (its context shut down while publishing), and the loop should end."""
+    if not node.context.ok():
+        return False
+    message = f"publishing failed: {error}"
+    handover(lambda: node.get_logger().error(message))
+    return True
+
+
 def clock_now_ns(node: Node) -> int:
     """``node``'s clock now (ns): the system clock, read directly unless ROS time (a /clock
     from elsewhere) is active, since the node's clock costs more than the rest of a tick."""

@@ -31,7 +31,12 @@ from scara_ros.core.model import joint_errors
 from scara_ros.core.pacing import Pacer, RealTimeMeter
 from scara_ros.core.params import ConfigError, ParamSpec, StringList
 from scara_ros.core.urdf import robot_urdf
-from scara_ros.nodes.arm_interface import ArmInterface, answer, clock_now_ns
+from scara_ros.nodes.arm_interface import (
+    ArmInterface,
+    answer,
+    clock_now_ns,
+    report_publishing_failure,
+)
 from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.joint_simulator import (
     GIL_SWITCH_INTERVAL,
@@ -159,10 +164,8 @@ class FleetSimulatorNode(Node):
             try:
                 self.publish(snapshots, live, pacer.deadline)
             except Exception as error:
-                if not self.context.ok():
-                    return  # the context shut down while publishing: the node is stopping
-                message = f"publishing failed: {error}"
-                self.interfaces[0].handover(lambda text=message: self.get_logger().error(text))
+                if not report_publishing_failure(self, self.interfaces[0].handover, error):
+                    return
             pacer.next(live.period(paused))
 
     def publish(self, snapshots: list[ArmSnapshot], live: LiveSettings, deadline: float) -> None:

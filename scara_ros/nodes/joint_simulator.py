@@ -33,7 +33,12 @@ from scara_ros.core.pacing import Pacer, RealTimeMeter
 from scara_ros.core.params import ConfigError, ParamSpec
 from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
 from scara_ros.core.urdf import robot_urdf
-from scara_ros.nodes.arm_interface import ArmInterface, answer, clock_now_ns
+from scara_ros.nodes.arm_interface import (
+    ArmInterface,
+    answer,
+    clock_now_ns,
+    report_publishing_failure,
+)
 from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.params import apply_live, declare, run
 
@@ -112,10 +117,8 @@ class JointSimulatorNode(Node):
             try:
                 self.publish(snapshot, live, pacer.deadline)
             except Exception as error:
-                if not self.context.ok():
-                    return  # the context shut down while publishing: the node is stopping
-                message = f"publishing failed: {error}"
-                self.interface.handover(lambda text=message: self.get_logger().error(text))
+                if not report_publishing_failure(self, self.interface.handover, error):
+                    return
             pacer.next(live.period(snapshot.paused))
 
     def publish(self, snapshot: ArmSnapshot, live: LiveSettings, deadline: float) -> None:
