@@ -29,10 +29,11 @@ BIN = Path(sys.executable).parent
 CASES = ((10, 10), (25, 0), (50, 0), (50, 10), (100, 0), (100, 10))  # (arms, moving)
 ARMS_PER_LISTENER = 100  # one listener: fewer processes compete for the 2 cores
 RATE_HZ, WINDOW_SEC = 100.0, 10.0
-# A new participant keeps the fleet's DDS threads busy (a core at 100 arms) for tens of
-# seconds while the fleet's endpoints are sent to it: the window starts once the fleet's CPU
-# stays below SETTLED_CPU (s/s) for a DISCOVERY_POLL_SEC window, or after DISCOVERY_MAX_SEC.
-SETTLED_CPU, DISCOVERY_POLL_SEC, DISCOVERY_MAX_SEC = 0.6, 3.0, 60.0
+# Participants that join keep the fleet's DDS threads busy for tens of seconds while the
+# fleet's endpoints are sent to them: the window starts once the fleet's CPU use (s/s) in
+# two DISCOVERY_POLL_SEC windows in a row differs by less than STEADY, or after
+# DISCOVERY_MAX_SEC.
+STEADY, DISCOVERY_POLL_SEC, DISCOVERY_MAX_SEC = 0.1, 3.0, 60.0
 TARGETS = ([0.6, 1.1, 0.1, -0.5], [0.0, 0.5, 0.0, 0.0])  # back and forth
 
 
@@ -99,13 +100,15 @@ def measure_fleet(executor, node, size: int, moving: int) -> float:
 
 
 def wait_for_discovery(executor, pid: int) -> float:
-    """Spin until process ``pid`` uses less than SETTLED_CPU; the seconds it took."""
-    start = time.monotonic()
+    """Spin until process ``pid``'s CPU use is steady (see STEADY); the seconds it took."""
+    start, last = time.monotonic(), None
     while time.monotonic() - start < DISCOVERY_MAX_SEC:
         cpu0, window_start = cpu_seconds(pid), time.monotonic()
         spin_for(executor, DISCOVERY_POLL_SEC)
-        if (cpu_seconds(pid) - cpu0) / (time.monotonic() - window_start) < SETTLED_CPU:
+        use = (cpu_seconds(pid) - cpu0) / (time.monotonic() - window_start)
+        if last is not None and abs(use - last) < STEADY * max(last, 0.05):
             break
+        last = use
     return time.monotonic() - start
 
 
