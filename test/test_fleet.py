@@ -32,17 +32,19 @@ def single(initial, settings=SETTINGS) -> ArmController:
     return ArmController(ArmSimulation(MODEL, GAINS, initial_settings), LIMITS)
 
 
-@pytest.mark.parametrize("integrator", ["rkam", "rk4"])
-def test_every_arm_of_a_fleet_steps_as_the_single_arm_simulator(integrator) -> None:
-    settings = dataclasses.replace(SETTINGS, integrator=integrator)
-    arms = fleet(5, settings)
+def largest_difference(count: int, moving: int, settings=SETTINGS, ticks: int = 150) -> float:
+    """Step a fleet of ``count`` arms, the first ``moving`` of them to targets, and as many
+    single-arm simulators side by side for ``ticks`` ticks (150: accelerating, cruising and
+    arriving); the largest difference of their states (rad, m, per s, N m, N)."""
+    arms = fleet(count, settings)
     alone = [single(arm.simulation.state[0], settings) for arm in arms.arms]
-    for index, target in enumerate(TARGETS):  # arms 0-2 move, in both modes; 3-4 hold
-        mode = "sequential" if index == 1 else "simultaneous"
+    for index in range(moving):  # in both modes; the others hold
+        mode = "sequential" if index % 3 == 1 else "simultaneous"
+        target = TARGETS[index % len(TARGETS)]
         arms.arms[index].start_goal(goal(target, mode))
         alone[index].start_goal(goal(target, mode))
     worst = 0.0
-    for _ in range(150):  # 1.5 s: accelerating, cruising and arriving
+    for _ in range(ticks):
         snapshots = arms.tick(STEPS)
         for snapshot, arm in zip(snapshots, alone, strict=True):
             expected = arm.tick(STEPS)
@@ -50,7 +52,19 @@ def test_every_arm_of_a_fleet_steps_as_the_single_arm_simulator(integrator) -> N
             for field in ("position", "velocity", "effort"):
                 error = np.abs(np.subtract(getattr(snapshot, field), getattr(expected, field)))
                 worst = max(worst, float(error.max()))
-    assert worst == 0.0  # to the bit: the same formulas in the same order
+    return worst
+
+
+@pytest.mark.parametrize("integrator", ["rkam", "rk4"])
+def test_every_arm_of_a_fleet_steps_as_the_single_arm_simulator(integrator) -> None:
+    settings = dataclasses.replace(SETTINGS, integrator=integrator)
+    assert largest_difference(5, 3, settings) == 0.0  # to the bit: the same formulas
+
+
+def test_a_batch_of_64_moving_arms_or_more_agrees_to_rounding() -> None:
+    # from 64 angles on, the batch takes cos and sin from tan(angle / 2) (faster, a few
+    # 1e-16 from np.cos); the arms then agree with the single arm to rounding
+    assert 0.0 < largest_difference(64, 64, ticks=60) < 1e-9
 
 
 def test_a_goal_moves_its_arm_only() -> None:
