@@ -65,7 +65,11 @@ browser:
 demo: setup
 	$(BIN)/python -m scara_ros.demo
 
-bench: setup
+$(VENV)/.requirements-bench: $(VENV)/.requirements requirements-bench.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements-bench.txt
+	touch $@
+
+bench: setup $(VENV)/.requirements-bench
 	for script in benchmarks/bench_*.py; do $(BIN)/python $$script || exit 1; done
 
 clean:
