@@ -3,7 +3,8 @@
 MuJoCo (``pip install mujoco``, as ``make bench`` does) loads the installed URDF (its
 inertials and joint damping: the simulator's model) and rolls N copies of the arm in one
 model out on one thread, each step with the torque of the core's computed-torque law held
-over it (``qfrc_applied``), MuJoCo's default semi-implicit Euler at dt = 1 ms. The core
+over it (``qfrc_applied``), MuJoCo's default semi-implicit Euler at dt = 1 ms, contacts off
+(the core has none). The core
 steps the same N arms with ``closed_loop_step`` (the same law, held per step, RKAM). Both
 track the same fixed set-points. Prints arm-steps per second of each at 10, 100, 1 000 and
 10 000 arms and their ratio. Target (issue 13): the core at least as fast at 100 arms.
@@ -60,6 +61,7 @@ def mujoco_fleet(count: int) -> mujoco.MjModel:
     xml = xml.replace("<worldbody>", f'<size memory="{count // 10 + 10}M"/>\n<worldbody>', 1)
     model = mujoco.MjModel.from_xml_string(xml.replace(body, "\n".join(copies)))
     model.opt.timestep = DT
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT  # the core has no contacts
     return model
 
 
