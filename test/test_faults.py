@@ -22,7 +22,7 @@ SCALING = 0.3
 # node's first /joint_states took up to 3 s to arrive (measured): the running participants
 # still serve the dead one's endpoints for a moment. After 3 s, 0.5-1.1 s.
 OUTAGE_SEC = 3.0
-RATE_HZ = 100.0  # the simulator's default publish_rate
+STALL_SEC = 0.25  # s between two joint states (the simulator's stamps) that count as a stall
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -52,7 +52,9 @@ def test_jacobian_node_killed_during_a_move_then_restarted(ros_client):
     states.clear()
     ros_client.spin_until(lambda: False, timeout=OUTAGE_SEC)
     assert not poses, "ee_pose kept coming after SIGKILL"
-    assert len(states) >= 0.9 * RATE_HZ * OUTAGE_SEC, "the simulator stalled"
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in states])
+    assert stamps[-1] - stamps[0] > OUTAGE_SEC - 0.3, "the simulator stalled"
+    assert np.diff(stamps).max() < STALL_SEC, "the simulator stalled"  # its own clock
     assert np.ptp([m.position for m in states], axis=0).max() > 0.1, "the move stalled"
 
     restarted_at = time.monotonic()
