@@ -47,6 +47,7 @@ from scara_ros.core.plan import ALL_JOINTS, LateWaypoint, Plan, PlanResult, Segm
 from scara_ros.core.ruckig_calls import (
     DOFS,
     RUCKIG_PRECISION,
+    ZEROS,
     RefusedError,
     RuckigState,
     checked_state,
@@ -228,6 +229,7 @@ class Planner:
             limits, ruckig.ControlInterface.Position, ruckig.Synchronization.Time
         )
         self._stop_input = velocity_input(limits)
+        self._target_rates = (ZEROS, ZEROS)  # the move input's target velocity and acceleration
 
     def move(
         self,
@@ -454,7 +456,9 @@ class Planner:
         """Ruckig trajectory from ``start`` to the ``target`` state (see :meth:`_calculate`)."""
         params = self._move_input
         set_current(params, start)
-        params.target_position, params.target_velocity, params.target_acceleration = target
+        params.target_position = target.position
+        if target[1:] != self._target_rates:  # each set converts: skipped for moves to rest
+            params.target_velocity, params.target_acceleration = self._target_rates = target[1:]
         params.synchronization = synchronization
         params.minimum_duration = minimum_duration
         return self._calculate(params, start.position)
