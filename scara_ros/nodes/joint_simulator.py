@@ -126,7 +126,7 @@ class JointSimulatorNode(Node):
         if live.publish_clock != (self.clock_pub is not None):
             self.clock_pub = _toggled(self, self.clock_pub)
         if self.clock_pub is None:
-            self.interface.publish_state(snapshot, self.wall_time_ns())
+            self.interface.publish_state(snapshot, clock_now_ns(self))
         else:
             sim_time = self.interface.publish_state(snapshot, round(snapshot.time * 1e9))
             self.clock_pub.publish(Clock(clock=sim_time))
@@ -150,10 +150,7 @@ class JointSimulatorNode(Node):
         """The node's clock minus the simulated time (s): 0 while it publishes /clock."""
         if self.live.publish_clock:
             return 0.0
-        return self.wall_time_ns() * 1e-9 - self.arm.snapshot.time
-
-    def wall_time_ns(self) -> int:
-        return clock_now_ns(self)
+        return clock_now_ns(self) * 1e-9 - self.arm.snapshot.time
 
     def destroy_node(self) -> None:
         self.stop_physics()
