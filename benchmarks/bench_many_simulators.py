@@ -34,6 +34,7 @@ COUNTS = (1, 8, 16, 32)
 RATE_HZ, WINDOW_SEC = 100.0, 10.0
 ARMS_PER_LISTENER = 8
 SETTLE_SEC = 3.0  # s a listener waits, once it hears every arm, before counting
+SWEEP_SEC, QUEUE_DEPTH = 0.01, 100  # a listener takes its messages every 10 ms
 TICKS_PER_SEC = os.sysconf("SC_CLK_TCK")
 
 
@@ -86,36 +87,41 @@ def start_listener(namespaces: list[str], settle: float = SETTLE_SEC) -> subproc
 
 def listen(settle: float, namespaces: list[str]) -> None:
     """Count raw /joint_states messages of ``namespaces``; print 'counting' when the window
-    starts and, at its end, the rate of each (JSON)."""
+    starts and, at its end, the rate of each (JSON).
+
+    Every SWEEP_SEC the listener takes whatever each subscription holds (a queue of
+    QUEUE_DEPTH, more than a sweep's messages): an executor would rebuild its wait set of
+    every subscription for each message (160 us per message at 100 arms, most of a core)."""
     rclpy.init()
     node = rclpy.create_node("bench_listener")
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    subscriptions = {
+        namespace: node.create_subscription(
+            JointState, f"{namespace}/joint_states", lambda _: None, QUEUE_DEPTH, raw=True
+        )
+        for namespace in namespaces
+    }
     counts = dict.fromkeys(namespaces, 0)
 
-    def counter(namespace: str):
-        def count(_msg: bytes) -> None:
-            counts[namespace] += 1
+    def sweep_for(seconds: float, until=lambda: False) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline and not until():
+            for namespace, subscription in subscriptions.items():
+                with subscription.handle:
+                    while subscription.handle.take_message(JointState, True) is not None:
+                        counts[namespace] += 1
+            time.sleep(SWEEP_SEC)
 
-        return count
-
-    for namespace in namespaces:
-        topic = f"{namespace}/joint_states"
-        node.create_subscription(JointState, topic, counter(namespace), 100, raw=True)
-    deadline = time.monotonic() + 60.0
-    while not all(counts.values()) and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.05)
+    sweep_for(60.0, until=lambda: all(counts.values()))
     if settle >= 0.0:
-        spin_for(executor, settle)  # discovery and start-up settle
+        sweep_for(settle)  # discovery and start-up settle
     else:
         told = threading.Event()
         threading.Thread(target=lambda: (sys.stdin.readline(), told.set()), daemon=True).start()
-        while not told.is_set():
-            executor.spin_once(timeout_sec=0.05)
+        sweep_for(float("inf"), until=told.is_set)
     counts.update(dict.fromkeys(namespaces, 0))
     print("counting", flush=True)
     start = time.monotonic()
-    spin_for(executor, WINDOW_SEC)
+    sweep_for(WINDOW_SEC)
     elapsed = time.monotonic() - start
     print(json.dumps({name: count / elapsed for name, count in counts.items()}), flush=True)
 

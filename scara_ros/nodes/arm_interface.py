@@ -10,7 +10,6 @@ the latched ``scara/simulator_status`` and ``robot_description``, the services
 from __future__ import annotations
 
 import time
-from array import array
 from collections.abc import Callable
 
 from builtin_interfaces.msg import Time
@@ -30,6 +29,7 @@ from scara_ros.dds import LATCHED
 from scara_ros.nodes.executor import Handover
 from scara_ros.nodes.listened import Listened
 from scara_ros.nodes.motion_server import MotionServer
+from scara_ros.nodes.serialized import SerializedJointState
 from scara_ros.nodes.trajectory_controller import TrajectoryController
 
 SLIP_FRACTION = 0.9  # an achieved real-time factor below this share of the target: behind
@@ -59,7 +59,8 @@ class ArmInterface:
         node.create_publisher(String, "robot_description", LATCHED).publish(String(data=urdf))
         self.state_pub = node.create_publisher(JointState, "joint_states", 10)
         self.states_listened = Listened(self.state_pub)
-        self.state_msg = JointState(name=list(JOINT_NAMES))
+        self.state_bytes = SerializedJointState(JOINT_NAMES)
+        self.state_stamp = Time()
         self.status_pub = node.create_publisher(
             DiagnosticStatus, "scara/simulator_status", LATCHED
         )
@@ -72,15 +73,12 @@ class ArmInterface:
     def publish_state(self, snapshot: ArmSnapshot, stamp_ns: int) -> Time:
         """Publish joint_states (and controller_state when due) stamped ``stamp_ns``, each
         only while subscribed (a volatile topic: nobody could tell otherwise)."""
-        msg = self.state_msg  # one message, refilled: an idle arm's cost is mostly this
-        set_time(msg.header.stamp, stamp_ns)
-        if self.states_listened():
-            msg.position = array("d", snapshot.position)
-            msg.velocity = array("d", snapshot.velocity)
-            msg.effort = array("d", snapshot.effort)
-            self.state_pub.publish(msg)
-        self.trajectories.publish_state(snapshot, msg.header.stamp)
-        return msg.header.stamp
+        set_time(self.state_stamp, stamp_ns)
+        if self.states_listened():  # an idle arm's cost is mostly this publish
+            state = snapshot.position, snapshot.velocity, snapshot.effort
+            self.state_pub.publish(self.state_bytes.serialized(stamp_ns, *state))
+        self.trajectories.publish_state(snapshot, self.state_stamp)
+        return self.state_stamp
 
     def status_due(self, snapshot: ArmSnapshot) -> bool:
         """True if the arm's failure changed since the last report."""

@@ -1,0 +1,42 @@
+"""The joint states published as bytes are the messages rclpy would have serialized."""
+
+from __future__ import annotations
+
+from hypothesis import given
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
+
+from scara_ros.core.names import JOINT_NAMES
+from scara_ros.nodes.serialized import SerializedJointState
+
+FLOATS = st.lists(st.floats(allow_nan=False), min_size=4, max_size=4)
+STAMPS = st.integers(min_value=0, max_value=2**31 * 1_000_000_000 - 1)
+
+
+@given(STAMPS, FLOATS, FLOATS, FLOATS)
+def test_serialized_state_reads_back_as_the_message(stamp_ns, position, velocity, effort):
+    message = deserialize_message(
+        SerializedJointState(JOINT_NAMES).serialized(stamp_ns, position, velocity, effort),
+        JointState,
+    )
+    assert (message.header.stamp.sec, message.header.stamp.nanosec) == divmod(
+        stamp_ns, 1_000_000_000
+    )
+    assert list(message.name) == list(JOINT_NAMES)
+    assert message.header.frame_id == ""
+    assert list(message.position) == position
+    assert list(message.velocity) == velocity
+    assert list(message.effort) == effort
+
+
+def test_a_refilled_state_has_the_layout_of_the_serializer():
+    state = SerializedJointState(["a", "bb", "ccc"], frame_id="base_link")
+    state.serialized(5, [9.0] * 3, [8.0] * 3, [7.0] * 3)  # the buffer is reused
+    expected = JointState(name=["a", "bb", "ccc"], position=[1.0, 2.0, 3.0])
+    expected.header.frame_id = "base_link"
+    expected.header.stamp.sec, expected.header.stamp.nanosec = 3, 250
+    expected.velocity, expected.effort = [-1.0, 0.0, 1.0], [0.5, 0.25, 0.125]
+    data = state.serialized(3_000_000_250, [1.0, 2.0, 3.0], [-1.0, 0.0, 1.0], [0.5, 0.25, 0.125])
+    assert len(data) == len(serialize_message(expected))
+    assert deserialize_message(data, JointState) == expected
