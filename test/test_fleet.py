@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from test_controller import DT, GAINS, LIMITS, SETTINGS, goal
 
+from scara_ros.core.control import FLOAT_STEPS
 from scara_ros.core.controller import ArmController
 from scara_ros.core.dynamics import load_dynamics
 from scara_ros.core.fleet import FleetSimulation
@@ -55,16 +56,14 @@ def largest_difference(count: int, moving: int, settings=SETTINGS, ticks: int = 
     return worst
 
 
-@pytest.mark.parametrize("integrator", ["rkam", "rk4"])
+@pytest.mark.parametrize("integrator", sorted(FLOAT_STEPS))
 def test_every_arm_of_a_fleet_steps_as_the_single_arm_simulator(integrator) -> None:
     settings = dataclasses.replace(SETTINGS, integrator=integrator)
-    assert largest_difference(5, 3, settings) == 0.0  # to the bit: the same formulas
+    assert largest_difference(5, 3, settings) == 0.0  # to the bit: the same code, compiled
 
 
-def test_a_batch_of_64_moving_arms_or_more_agrees_to_rounding() -> None:
-    # from 64 angles on, the batch takes cos and sin from tan(angle / 2) (faster, a few
-    # 1e-16 from np.cos); the arms then agree with the single arm to rounding
-    assert 0.0 < largest_difference(64, 64, ticks=60) < 1e-9
+def test_a_hundred_moving_arms_step_as_the_single_arm_to_the_bit() -> None:
+    assert largest_difference(100, 100, ticks=40) == 0.0
 
 
 def test_a_goal_moves_its_arm_only() -> None:

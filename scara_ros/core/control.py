@@ -15,9 +15,8 @@ a chosen stepper; :class:`SingleArmLoop` is the same loop for one arm in Python 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from functools import partial
 from typing import Any
 
 import numpy as np
@@ -28,14 +27,17 @@ from scara_ros.core.dynamics import (
     ScaraDynamics,
     Terms,
     acceleration_terms,
-    apply_dynamics,
+    apply_scara,
     array_cos_sin,
     columns,
     float_cos_sin,
     joint_last,
     joint_major,
     read_params,
+    scara_acceleration_terms,
+    scara_dynamics_terms,
     solve_dynamics,
+    solve_scara,
     stacked,
 )
 from scara_ros.core.integrators import RKAM, RKGM1, RKGM2, ParallelTwoStage, Stepper, get_stepper
@@ -89,9 +91,9 @@ def torque_terms(
     """Inertia and bias terms at (q, qd) and the computed torque before saturation, per
     joint component (floats or arrays); ``reference`` is (positions, rates, accelerations)
     per joint, as :meth:`JointSample.components`."""
-    inertia, bias = model.dynamics_terms(cos_sin, q, qd)
+    inertia, bias = scara_dynamics_terms(model, cos_sin, q, qd)
     command = servo_accelerations(gains, reference, q, qd)
-    return inertia, bias, apply_dynamics(inertia, bias, command)
+    return inertia, bias, apply_scara(inertia, bias, command)
 
 
 def servo_accelerations(
@@ -211,17 +213,34 @@ class SingleArmLoop:
     def run(self, steps: int, dt: float) -> float:
         """Advance ``steps`` steps of ``dt`` s; return the work the actuators did (J)."""
         model, gains, reference, step = self.model, self.gains, self._reference, self._step
-        limits = model.effort_limit
         q, qd, torque, work = tuple(self.q), tuple(self.qd), self.torque, 0.0
         for _ in range(steps):
-            inertia, bias, raw = torque_terms(model, gains, float_cos_sin, reference, q, qd)
-            torque = _saturated(raw, limits)
-            first = solve_dynamics(inertia, bias, torque)
-            q1, qd = step(model, torque, q, qd, first, dt)
-            work += _held_torque_work(torque, q, q1)
+            q1, qd, torque = float_closed_loop_step(model, gains, step, reference, q, qd, dt)
+            work += held_torque_work(torque, q, q1)
             q = q1
         self.q, self.qd, self.torque = list(q), list(qd), list(torque)
         return work
+
+
+# The float path from here on is written for numba as well: models and gains by attribute,
+# tuples and floats, no generators (scara_ros.core.compiled_loop jits it for a fleet).
+
+
+def float_closed_loop_step(
+    model: ScaraDynamics,
+    gains: ComputedTorqueGains,
+    step: Callable[..., tuple[Terms, Terms]],
+    reference: tuple[Terms, Terms, Terms],
+    q: Terms,
+    qd: Terms,
+    h: float,
+) -> tuple[Terms, Terms, Terms]:
+    """:func:`closed_loop_step` of one arm in floats with ``step`` (of :data:`FLOAT_STEPS`):
+    the new q, qd and the torque held over the step."""
+    inertia, bias, raw = torque_terms(model, gains, float_cos_sin, reference, q, qd)
+    torque = _saturated(raw, model.effort_limit)
+    q1, qd1 = step(model, torque, q, qd, solve_scara(inertia, bias, torque), h)
+    return q1, qd1, torque
 
 
 def _saturated(torque: Terms, limits: Sequence[float]) -> Terms:
@@ -239,7 +258,7 @@ def _clipped(value: float, limit: float) -> float:
     return -limit if value < -limit else limit if value > limit else value
 
 
-def _held_torque_work(torque: Sequence[float], q0: Sequence[float], q1: Sequence[float]) -> float:
+def held_torque_work(torque: Sequence[float], q0: Sequence[float], q1: Sequence[float]) -> float:
     """Work (J) of a torque held while the joints move from q0 to q1: torque . (q1 - q0)."""
     return (
         torque[0] * (q1[0] - q0[0])
@@ -285,7 +304,7 @@ def _stage(
     (x1, x2, x3, x4), (v1, v2, v3, v4), (a1, a2, a3, a4) = q, qd, first
     rates = v1 + offset * a1, v2 + offset * a2, v3 + offset * a3, v4 + offset * a4
     points = x1 + offset * v1, x2 + offset * v2, x3 + offset * v3, x4 + offset * v4
-    return rates, acceleration_terms(model, float_cos_sin, points, rates, torque)
+    return rates, scara_acceleration_terms(model, float_cos_sin, points, rates, torque)
 
 
 def geometric_held_torque(
@@ -332,25 +351,34 @@ def rk4_held_torque(
 ) -> tuple[Terms, Terms]:
     """:func:`rk4`'s step of ``h`` s of one arm under a held ``torque``, in Python floats."""
     half = 0.5 * h
-
-    def along(rates: Terms, slopes: Terms, scale: float) -> tuple[Terms, Terms]:
-        stage = tuple(v + scale * a for v, a in zip(qd, slopes, strict=True))
-        points = tuple(x + scale * v for x, v in zip(q, rates, strict=True))
-        return stage, acceleration_terms(model, float_cos_sin, points, stage, torque)
-
-    v2, a2 = along(qd, first, half)
-    v3, a3 = along(v2, a2, half)
-    v4, a4 = along(v3, a3, h)
+    v2, a2 = _rk4_stage(model, torque, q, qd, qd, first, half)
+    v3, a3 = _rk4_stage(model, torque, q, qd, v2, a2, half)
+    v4, a4 = _rk4_stage(model, torque, q, qd, v3, a3, h)
     sixth = h / 6.0
+    return _rk4_mean(q, sixth, qd, v2, v3, v4), _rk4_mean(qd, sixth, first, a2, a3, a4)
+
+
+def _rk4_stage(
+    model: ScaraDynamics, torque: Terms, q: Terms, qd: Terms, rates: Terms, slopes: Terms, h: float
+) -> tuple[Terms, Terms]:
+    """The stage ``h`` s on from (q, qd) along ``rates`` and ``slopes``: its rates and q''."""
+    stage = (
+        qd[0] + h * slopes[0],
+        qd[1] + h * slopes[1],
+        qd[2] + h * slopes[2],
+        qd[3] + h * slopes[3],
+    )
+    points = (q[0] + h * rates[0], q[1] + h * rates[1], q[2] + h * rates[2], q[3] + h * rates[3])
+    return stage, scara_acceleration_terms(model, float_cos_sin, points, stage, torque)
+
+
+def _rk4_mean(x: Terms, sixth: float, k1: Terms, k2: Terms, k3: Terms, k4: Terms) -> Terms:
+    """x + h/6 (k1 + 2 (k2 + k3) + k4) per joint."""
     return (
-        tuple(
-            x + sixth * (v1 + 2.0 * (w2 + w3) + w4)
-            for x, v1, w2, w3, w4 in zip(q, qd, v2, v3, v4, strict=True)
-        ),
-        tuple(
-            v + sixth * (b1 + 2.0 * (b2 + b3) + b4)
-            for v, b1, b2, b3, b4 in zip(qd, first, a2, a3, a4, strict=True)
-        ),
+        x[0] + sixth * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
+        x[1] + sixth * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
+        x[2] + sixth * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
+        x[3] + sixth * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3]),
     )
 
 
@@ -365,10 +393,24 @@ def euler_held_torque(
     )
 
 
+def rkgm1_held_torque(
+    model: ScaraDynamics, torque: Terms, q: Terms, qd: Terms, first: Terms, h: float
+) -> tuple[Terms, Terms]:
+    """:data:`RKGM1`'s step of one arm under a held ``torque``, in Python floats."""
+    return geometric_held_torque(RKGM1, model, torque, q, qd, first, h)
+
+
+def rkgm2_held_torque(
+    model: ScaraDynamics, torque: Terms, q: Terms, qd: Terms, first: Terms, h: float
+) -> tuple[Terms, Terms]:
+    """:data:`RKGM2`'s step of one arm under a held ``torque``, in Python floats."""
+    return geometric_held_torque(RKGM2, model, torque, q, qd, first, h)
+
+
 FLOAT_STEPS = {
     "rkam": rkam_held_torque,
-    "rkgm1": partial(geometric_held_torque, RKGM1),
-    "rkgm2": partial(geometric_held_torque, RKGM2),
+    "rkgm1": rkgm1_held_torque,
+    "rkgm2": rkgm2_held_torque,
     "rk4": rk4_held_torque,
     "euler": euler_held_torque,
 }

@@ -200,50 +200,118 @@ class TwoLinkArm:
         return cls(params["link_mass"], params["link_length"], (float(gx), float(gy)))
 
     @cached_property
-    def _inertia_constants(self) -> tuple[float, float, float]:
+    def inertia_constants(self) -> tuple[float, float, float]:
         """(M1 + M2) d1^2 + M2 d2^2, M2 d1 d2, M2 d2^2 (kg m^2)."""
         (m1, m2), (d1, d2) = self.mass, self.length
         return (m1 + m2) * d1 * d1 + m2 * d2 * d2, m2 * d1 * d2, m2 * d2 * d2
 
     @cached_property
-    def _gravity_moments(self) -> tuple[float, float, float, float] | None:
-        """(M1 + M2) d1 (gx, gy) and M2 d2 (gx, gy) in N m, or None without in-plane gravity."""
-        if self.gravity == (0.0, 0.0):
-            return None
+    def gravity_moments(self) -> tuple[float, float, float, float]:
+        """(M1 + M2) d1 (gx, gy) and M2 d2 (gx, gy) in N m (zeros without in-plane gravity)."""
         (m1, m2), (d1, d2), (gx, gy) = self.mass, self.length, self.gravity
         return (m1 + m2) * d1 * gx, (m1 + m2) * d1 * gy, m2 * d2 * gx, m2 * d2 * gy
 
+    @property
+    def in_plane_gravity(self) -> bool:
+        """Whether gravity has a component in the arm's plane (else its terms are skipped)."""
+        return self.gravity != (0.0, 0.0)
+
     def inertia_terms(self, cos_sin: CosSin, q: Sequence[Scalar]) -> Terms:
         """(A11, A12, A22) in kg m^2."""
-        return self._inertia(cos_sin(q[1])[0])
+        return _two_link_inertia(self.inertia_constants, cos_sin(q[1])[0])
 
     def dynamics_terms(
         self, cos_sin: CosSin, q: Sequence[Scalar], qd: Sequence[Scalar]
     ) -> tuple[Terms, Terms]:
         """(A11, A12, A22) and the bias (B1 + C1, B2 + C2) in N m."""
-        (c2, s2), qd1, qd2 = cos_sin(q[1]), qd[0], qd[1]
-        coupling = self._inertia_constants[1] * s2
-        bias1 = -coupling * qd2 * (2.0 * qd1 + qd2)
-        bias2 = coupling * qd1 * qd1
-        moments = self._gravity_moments
-        if moments is not None:
-            (c1, s1), (c12, s12) = cos_sin(q[0]), cos_sin(q[0] + q[1])
-            gravity2 = moments[2] * s12 - moments[3] * c12
-            bias1 = bias1 + moments[0] * s1 - moments[1] * c1 + gravity2
-            bias2 = bias2 + gravity2
-        return self._inertia(c2), (bias1, bias2)
+        return two_link_dynamics_terms(self, cos_sin, q, qd)
 
     def potential_energy_terms(self, cos_sin: CosSin, q: Sequence[Scalar]) -> Scalar:
         """V = -M1 g.p1 - M2 g.p2 (J), positions from the joint-1 axis; 0 without gravity."""
-        moments = self._gravity_moments
-        if moments is None:
+        if not self.in_plane_gravity:
             return 0.0 * q[0]
+        moments = self.gravity_moments
         (c1, s1), (c12, s12) = cos_sin(q[0]), cos_sin(q[0] + q[1])
         return -(moments[0] * c1 + moments[1] * s1 + moments[2] * c12 + moments[3] * s12)
 
-    def _inertia(self, c2: Scalar) -> Terms:
-        base, cross, distal = self._inertia_constants
-        return base + 2.0 * cross * c2, distal + cross * c2, distal
+
+# The functions from here to ScaraDynamics take their model by attribute only and use
+# nothing but arithmetic and the cos_sin given: floats, arrays, or compiled
+# (scara_ros.core.compiled_loop jits them for a fleet).
+
+
+def two_link_dynamics_terms(
+    arm: Any, cos_sin: CosSin, q: Sequence[Scalar], qd: Sequence[Scalar]
+) -> tuple[Terms, Terms]:
+    """A :class:`TwoLinkArm`'s (A11, A12, A22) and bias (B1 + C1, B2 + C2) in N m."""
+    (c2, s2), qd1, qd2 = cos_sin(q[1]), qd[0], qd[1]
+    coupling = arm.inertia_constants[1] * s2
+    bias1 = -coupling * qd2 * (2.0 * qd1 + qd2)
+    bias2 = coupling * qd1 * qd1
+    if arm.in_plane_gravity:
+        moments = arm.gravity_moments
+        (c1, s1), (c12, s12) = cos_sin(q[0]), cos_sin(q[0] + q[1])
+        gravity2 = moments[2] * s12 - moments[3] * c12
+        bias1 = bias1 + moments[0] * s1 - moments[1] * c1 + gravity2
+        bias2 = bias2 + gravity2
+    return _two_link_inertia(arm.inertia_constants, c2), (bias1, bias2)
+
+
+def _two_link_inertia(constants: tuple[float, float, float], c2: Scalar) -> Terms:
+    base, cross, distal = constants
+    return base + 2.0 * cross * c2, distal + cross * c2, distal
+
+
+def scara_dynamics_terms(
+    model: Any, cos_sin: CosSin, q: Sequence[Scalar], qd: Sequence[Scalar]
+) -> tuple[Terms, Terms]:
+    """A :class:`ScaraDynamics`' inertia terms and bias B + C + F q' per joint (N m, N m, N,
+    N m)."""
+    (a11, a12, a22), (bias1, bias2) = two_link_dynamics_terms(model.arm, cos_sin, q, qd)
+    f1, f2, f3, f4 = model.viscous_friction
+    bias = (
+        bias1 + f1 * qd[0],
+        bias2 + f2 * qd[1],
+        f3 * qd[2] - model.quill_mass * model.quill_gravity,
+        f4 * qd[3],
+    )
+    return (a11, a12, a22, model.quill_mass, model.wrist_inertia), bias
+
+
+def scara_acceleration_terms(
+    model: Any, cos_sin: CosSin, q: Sequence[Scalar], qd: Sequence[Scalar], tau: Sequence[Scalar]
+) -> Terms:
+    """A :class:`ScaraDynamics`' forward dynamics per joint component: M^-1 (tau - bias)."""
+    inertia, bias = scara_dynamics_terms(model, cos_sin, q, qd)
+    return solve_scara(inertia, bias, tau)
+
+
+def solve_scara(inertia: Terms, bias: Terms, tau: Sequence[Scalar]) -> Terms:
+    """q'' = M^-1 (tau - bias) of the 4 joints in closed form (module docstring): the 2x2
+    block, then the quill, and the wrist coupled to joints 1-2."""
+    r4 = tau[3] - bias[3]
+    qdd1, qdd2 = _solve_block(inertia, tau[0] - bias[0] + r4, tau[1] - bias[1] + r4)
+    return qdd1, qdd2, (tau[2] - bias[2]) / inertia[3], qdd1 + qdd2 + r4 / inertia[4]
+
+
+def _solve_block(inertia: Terms, r1: Scalar, r2: Scalar) -> tuple[Scalar, Scalar]:
+    """[A11 A12; A12 A22]^-1 (r1, r2)."""
+    a11, a12, a22 = inertia[0], inertia[1], inertia[2]
+    inverse_det = 1.0 / (a11 * a22 - a12 * a12)
+    return (a22 * r1 - a12 * r2) * inverse_det, (a11 * r2 - a12 * r1) * inverse_det
+
+
+def apply_scara(inertia: Terms, bias: Terms, qdd: Sequence[Scalar]) -> Terms:
+    """tau = M q'' + bias of the 4 joints."""
+    a11, a12, a22 = inertia[0], inertia[1], inertia[2]
+    x1, x2 = qdd[0], qdd[1]
+    wrist = inertia[4] * (x1 + x2 - qdd[3])  # J4 w', the wrist's yaw acceleration torque
+    return (
+        a11 * x1 + a12 * x2 + bias[0] + wrist,
+        a12 * x1 + a22 * x2 + bias[1] + wrist,
+        inertia[3] * qdd[2] + bias[2],
+        bias[3] - wrist,
+    )
 
 
 @dataclass(frozen=True)
@@ -290,15 +358,7 @@ class ScaraDynamics:
         self, cos_sin: CosSin, q: Sequence[Scalar], qd: Sequence[Scalar]
     ) -> tuple[Terms, Terms]:
         """Inertia terms and bias B + C + F q' per joint (N m, N m, N, N m)."""
-        (a11, a12, a22), (bias1, bias2) = self.arm.dynamics_terms(cos_sin, q, qd)
-        f1, f2, f3, f4 = self.viscous_friction
-        bias = (
-            bias1 + f1 * qd[0],
-            bias2 + f2 * qd[1],
-            f3 * qd[2] - self.quill_mass * self.quill_gravity,
-            f4 * qd[3],
-        )
-        return (a11, a12, a22, self.quill_mass, self.wrist_inertia), bias
+        return scara_dynamics_terms(self, cos_sin, q, qd)
 
     def potential_energy_terms(self, cos_sin: CosSin, q: Sequence[Scalar]) -> Scalar:
         """Arm potential plus -m3 g3 d3 (J): masses' positions from the joint-1 axis, d3 = 0."""
@@ -312,29 +372,19 @@ Model = TwoLinkArm | ScaraDynamics
 
 
 def solve_dynamics(inertia: Terms, bias: Terms, tau: Sequence[Scalar]) -> Terms:
-    """q'' = M^-1 (tau - bias) per component, in closed form (module docstring): the 2x2
-    block, then (4 joints) the quill and the wrist coupled to joints 1-2."""
-    a11, a12, a22 = inertia[0], inertia[1], inertia[2]
-    r1, r2 = tau[0] - bias[0], tau[1] - bias[1]
+    """q'' = M^-1 (tau - bias) per component, in closed form (2 or 4 joints)."""
     if len(tau) == 4:
-        r4 = tau[3] - bias[3]
-        r1, r2 = r1 + r4, r2 + r4
-    inverse_det = 1.0 / (a11 * a22 - a12 * a12)
-    qdd1, qdd2 = (a22 * r1 - a12 * r2) * inverse_det, (a11 * r2 - a12 * r1) * inverse_det
-    if len(tau) == 2:
-        return qdd1, qdd2
-    return qdd1, qdd2, (tau[2] - bias[2]) / inertia[3], qdd1 + qdd2 + r4 / inertia[4]
+        return solve_scara(inertia, bias, tau)
+    return _solve_block(inertia, tau[0] - bias[0], tau[1] - bias[1])
 
 
 def apply_dynamics(inertia: Terms, bias: Terms, qdd: Sequence[Scalar]) -> Terms:
     """tau = M q'' + bias per component (2 or 4 joints)."""
+    if len(qdd) == 4:
+        return apply_scara(inertia, bias, qdd)
     a11, a12, a22 = inertia[0], inertia[1], inertia[2]
     x1, x2 = qdd[0], qdd[1]
-    tau1, tau2 = a11 * x1 + a12 * x2 + bias[0], a12 * x1 + a22 * x2 + bias[1]
-    if len(qdd) == 2:
-        return tau1, tau2
-    wrist = inertia[4] * (x1 + x2 - qdd[3])  # J4 w', the wrist's yaw acceleration torque
-    return tau1 + wrist, tau2 + wrist, inertia[3] * qdd[2] + bias[2], bias[3] - wrist
+    return a11 * x1 + a12 * x2 + bias[0], a12 * x1 + a22 * x2 + bias[1]
 
 
 def kinetic_energy_terms(inertia: Terms, qd: Sequence[Scalar]) -> Scalar:

@@ -1,11 +1,12 @@
 """Many simulated AdeptThrees of one model, stepped together by one batched closed loop.
 
 A :class:`FleetSimulation` holds the joint states of N arms as (N, 4) arrays and advances
-every arm that moves with one call of :func:`closed_loop_step` per physics step: the same
-model, control law and integrator as a single arm (:class:`ArmSimulation`), the same energy
-guard, applied to each arm alone: an arm that blows up stops, holds its last finite state
-and reports why; the others go on. Each arm has a :class:`FleetArm` view with the interface
-of :class:`ArmSimulation`, so one :class:`ArmController` per arm drives it unchanged.
+every arm that moves with one call of a :class:`CompiledLoop` per tick (all its steps): the
+single arm's closed loop (:class:`ArmSimulation`'s), compiled, so each arm's states are the
+single arm's to the bit; the same energy guard, applied to each arm alone: an arm that
+blows up stops, holds its last finite state and reports why; the others go on. Each arm has
+a :class:`FleetArm` view with the interface of :class:`ArmSimulation`, so one
+:class:`ArmController` per arm drives it unchanged.
 
 A tick has two phases: inside :meth:`FleetSimulation.batch`, each arm's ``advance`` only
 samples its reference for the coming steps; leaving it integrates them all at once.
@@ -19,11 +20,10 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from scara_ros.core.control import ComputedTorqueGains, closed_loop_step
+from scara_ros.core.compiled_loop import CompiledLoop
+from scara_ros.core.control import ComputedTorqueGains
 from scara_ros.core.dynamics import ScaraDynamics, kinetic_energy, potential_energy
-from scara_ros.core.integrators import Stepper, get_stepper
 from scara_ros.core.params import ConfigError
-from scara_ros.core.sample import JointSample
 from scara_ros.core.simulation import Reference, SimulationSettings, blow_up_reason, fault_reason
 
 
@@ -44,7 +44,7 @@ class FleetSimulation:
         if initial.ndim != 2 or initial.shape[1] != 4 or not np.isfinite(initial).all():
             raise ConfigError(f"initial positions have shape {initial.shape}, expected (N, 4)")
         self.model, self.gains, self.settings = model, gains, settings
-        self.stepper: Stepper = get_stepper(settings.integrator)
+        self.loop = CompiledLoop.prepared(model, gains, settings.integrator)
         self.initial = initial
         count = len(initial)
         self.q, self.qd, self.torque = initial.copy(), np.zeros((count, 4)), np.zeros((count, 4))
@@ -80,9 +80,14 @@ class FleetSimulation:
         """Use ``gains`` and ``settings`` (the same ``dt``) for every arm from the next step."""
         if settings.dt != self.settings.dt:
             raise ConfigError(f"dt = {settings.dt} s: the step cannot change while running")
-        self.stepper = get_stepper(settings.integrator)
+        self.loop = CompiledLoop.prepared(self.model, gains, settings.integrator)
         self.gains, self.settings = gains, settings
         self.at_fixed_point[:] = 0
+
+    def prepare(self, integrator: str) -> None:
+        """Compile the loop for ``integrator`` now (seconds the first time in a process):
+        from another thread before a :meth:`reconfigure`, which then does not stall."""
+        CompiledLoop.prepared(self.model, self.gains, integrator)
 
     def schedule(self, arm: int, steps: int, reference: Reference | None) -> None:
         """Step ``arm`` ``steps`` times tracking ``reference`` (sampled now, at the start of
@@ -122,24 +127,10 @@ class FleetSimulation:
             [held[i][None].repeat(steps, 0) if s is None else s for i, s in enumerate(samples)],
             axis=1,
         )  # (steps, n, 3, 4)
-        q0, qd0, torque0 = self.q[arms], self.qd[arms], self.torque[arms]
-        q, qd, torque, work = q0, qd0, torque0, np.zeros(len(arms))
+        q0, qd0 = self.q[arms], self.qd[arms]
         with np.errstate(all="ignore"):  # a blow-up is caught below, per arm
-            energy0 = _energy(self.model, q0, qd0)
-            for step in range(steps):
-                p, v, a = references[step].transpose(1, 0, 2)
-                q1, qd, torque = closed_loop_step(
-                    self.model,
-                    self.gains,
-                    JointSample(p, v, a),
-                    q,
-                    qd,
-                    self.settings.dt,
-                    self.stepper,
-                )
-                work += np.sum(torque * (q1 - q), axis=-1)  # torque held over the step
-                q = q1
-            gain = _energy(self.model, q, qd) - energy0 - work
+            q, qd, torque, work = self.loop.run(references, q0, qd0, self.settings.dt)
+            gain = _energy(self.model, q, qd) - _energy(self.model, q0, qd0) - work
         for i, arm in enumerate(arms.tolist()):
             reason = blow_up_reason(
                 self.time[arm], q[i].tolist(), qd[i].tolist(), gain[i].item, self.settings

@@ -185,6 +185,7 @@ class FleetSimulatorNode(Node):
         """Apply live parameter values to every arm at the next step boundary, or raise
         ConfigError."""
         live = _live(values)
+        self.fleet.fleet.prepare(live.settings.integrator)  # compiled here, not in the loop
         tickets = [
             arm.reconfigure(live.gains, live.settings, live.limits) for arm in self.fleet.arms
         ]

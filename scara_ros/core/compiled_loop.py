@@ -1,0 +1,161 @@
+"""The single arm's float closed loop, compiled by numba, run over a fleet's arms in one call.
+
+numpy pays its per-call cost (about 1 us) for each of the few hundred array operations of a
+batched step, whatever the number of arms: below 1 000 arms that overhead is the step's
+cost. Here the float path of :mod:`scara_ros.core.control` (the one a single arm runs, in
+Python floats) is compiled as it is: each of its functions is cloned into one namespace in
+which the functions it calls are their compiled versions, and its models, gains and
+formulas are handed over as named tuples of their constants. So each arm of a fleet steps
+by the very code of the single arm, to the bit (IEEE arithmetic, no fast-math, the same
+libm), in a loop compiled once per process (numba caches nothing for cloned functions).
+"""
+
+from __future__ import annotations
+
+import types
+from collections.abc import Callable
+from functools import cache
+from typing import Any, NamedTuple
+
+import numba
+import numpy as np
+
+from scara_ros.core import control, dynamics
+from scara_ros.core.control import ComputedTorqueGains
+from scara_ros.core.dynamics import ScaraDynamics
+from scara_ros.core.integrators import RKAM, RKGM1, RKGM2, ParallelTwoStage, get_stepper
+
+_FLOAT_PATH = (
+    dynamics.float_cos_sin,
+    dynamics.two_link_dynamics_terms,
+    dynamics._two_link_inertia,
+    dynamics.scara_dynamics_terms,
+    dynamics.scara_acceleration_terms,
+    dynamics.solve_scara,
+    dynamics._solve_block,
+    dynamics.apply_scara,
+    control.torque_terms,
+    control.servo_accelerations,
+    control._saturated,
+    control._clipped,
+    control.held_torque_work,
+    control.float_closed_loop_step,
+    control._stage,
+    control._geometric_mean,
+    control._rk4_stage,
+    control._rk4_mean,
+    *control.FLOAT_STEPS.values(),
+    control.geometric_held_torque,
+)
+
+
+class _Arm(NamedTuple):
+    """The constants of a :class:`TwoLinkArm` that its dynamics functions read."""
+
+    inertia_constants: tuple[float, float, float]
+    gravity_moments: tuple[float, float, float, float]
+    in_plane_gravity: bool
+
+
+class _Model(NamedTuple):
+    """The constants of a :class:`ScaraDynamics` that its dynamics functions read."""
+
+    arm: _Arm
+    quill_mass: float
+    quill_gravity: float
+    wrist_inertia: float
+    viscous_friction: tuple[float, float, float, float]
+    effort_limit: tuple[float, float, float, float]
+
+
+class _Gains(NamedTuple):
+    kp: tuple[float, float, float, float]
+    kd: tuple[float, float, float, float]
+
+
+class _Formula(NamedTuple):
+    nodes: tuple[float, ...]
+    weights: tuple[float, ...]
+
+
+def _model(model: ScaraDynamics) -> _Model:
+    arm = model.arm
+    return _Model(
+        _Arm(arm.inertia_constants, arm.gravity_moments, arm.in_plane_gravity),
+        float(model.quill_mass),
+        float(model.quill_gravity),
+        float(model.wrist_inertia),
+        tuple(map(float, model.viscous_friction)),
+        tuple(map(float, model.effort_limit)),
+    )
+
+
+def _formula(formula: ParallelTwoStage) -> _Formula:
+    return _Formula(tuple(formula.nodes), tuple(formula.weights))
+
+
+@cache
+def _compiled() -> dict[str, Callable[..., Any]]:
+    """The float path's functions compiled, by name, with :func:`_run_arms`."""
+    namespace: dict[str, Any] = {**vars(dynamics), **vars(control)}
+    namespace.update(RKAM=_formula(RKAM), RKGM1=_formula(RKGM1), RKGM2=_formula(RKGM2))
+    for function in (*_FLOAT_PATH, _run_arms):
+        clone = types.FunctionType(
+            function.__code__, namespace, function.__name__, function.__defaults__
+        )
+        namespace[function.__name__] = numba.njit(error_model="numpy")(clone)
+    return namespace
+
+
+def _run_arms(model, gains, step, references, q, qd, dt, torque, work):
+    """Step arm i of q, qd (n, 4) len(references) times, with references[s, i] (positions,
+    rates, accelerations) at step s, in place; its last torque and the work done out."""
+    for i in range(q.shape[0]):
+        x = (q[i, 0], q[i, 1], q[i, 2], q[i, 3])
+        v = (qd[i, 0], qd[i, 1], qd[i, 2], qd[i, 3])
+        done = 0.0
+        for s in range(references.shape[0]):
+            r = references[s, i]
+            reference = (
+                (r[0, 0], r[0, 1], r[0, 2], r[0, 3]),
+                (r[1, 0], r[1, 1], r[1, 2], r[1, 3]),
+                (r[2, 0], r[2, 1], r[2, 2], r[2, 3]),
+            )
+            x1, v, held = float_closed_loop_step(model, gains, step, reference, x, v, dt)  # noqa: F821
+            done += held_torque_work(held, x, x1)  # noqa: F821
+            x = x1
+        for joint in range(4):
+            q[i, joint], qd[i, joint], torque[i, joint] = x[joint], v[joint], held[joint]
+        work[i] = done
+
+
+class CompiledLoop:
+    """The closed loop of ``model`` under ``gains`` with ``integrator`` (a name of
+    :data:`scara_ros.core.control.FLOAT_STEPS`), compiled, for batches of arms."""
+
+    def __init__(self, model: ScaraDynamics, gains: ComputedTorqueGains, integrator: str) -> None:
+        get_stepper(integrator)  # ConfigError for an unknown name
+        functions = _compiled()
+        self._model, self._gains = _model(model), _Gains(tuple(gains.kp), tuple(gains.kd))
+        self._step = functions[control.FLOAT_STEPS[integrator].__name__]
+        self._run = functions["_run_arms"]
+
+    @classmethod
+    def prepared(
+        cls, model: ScaraDynamics, gains: ComputedTorqueGains, integrator: str
+    ) -> CompiledLoop:
+        """The loop, compiled now: seconds the first time per integrator in a process."""
+        loop = cls(model, gains, integrator)
+        loop.run(np.zeros((1, 1, 3, 4)), np.zeros((1, 4)), np.zeros((1, 4)), 1e-3)
+        return loop
+
+    def run(
+        self, references: np.ndarray, q: np.ndarray, qd: np.ndarray, dt: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Step arms q, qd (n, 4) once per reference of ``references`` (steps, n, 3, 4) of
+        ``dt`` s: their new q, qd, the torque of the last step and each arm's work (J)."""
+        q, qd = np.array(q, dtype=float), np.array(qd, dtype=float)
+        torque, work = np.zeros_like(q), np.zeros(len(q))
+        references = np.ascontiguousarray(references, dtype=float)
+        self._run(self._model, self._gains, self._step, references, q, qd, dt, torque, work)
+        return q, qd, torque, work
