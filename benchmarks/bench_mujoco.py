@@ -5,9 +5,11 @@ inertials and joint damping: the simulator's model) and rolls N copies of the ar
 model out on one thread, each step with the torque of the core's computed-torque law held
 over it (``qfrc_applied``), MuJoCo's default semi-implicit Euler at dt = 1 ms, contacts off
 (the core has none). The core
-steps the same N arms with ``closed_loop_step`` (the same law, held per step, RKAM). Both
-track the same fixed set-points. Prints arm-steps per second of each at 10, 100, 1 000 and
-10 000 arms and their ratio. Target (issue 13): the core at least as fast at 100 arms.
+steps the same N arms with the fleet's ``CompiledLoop`` (the same law, held per step, RKAM;
+one call per 10 steps, as the fleet's 100 Hz ticks at 1 kHz) and, for reference, numpy's
+batched ``closed_loop_step``. All track the same fixed set-points. Prints arm-steps per
+second of each at 10, 100, 1 000 and 10 000 arms and the ratios to MuJoCo. Target
+(issue 13): the core at least as fast as MuJoCo at 100 arms.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import time
 import mujoco
 import numpy as np
 
+from scara_ros.core.compiled_loop import CompiledLoop
 from scara_ros.core.control import ComputedTorqueGains, closed_loop_step, computed_torque
 from scara_ros.core.dynamics import load_dynamics
 from scara_ros.core.params import config_path, load_params_file
@@ -27,6 +30,7 @@ from scara_ros.core.urdf import installed_urdf
 ARM_COUNTS = (10, 100, 1_000, 10_000)
 DT = 0.001
 ARM_STEPS = 200_000  # per measurement: enough steps for a stable rate at every count
+STEPS_PER_CALL = 10  # the compiled loop's steps per call: a fleet tick
 HOME = np.array([0.0, 0.5, 0.1, 0.0])  # rad, rad, m, rad
 SET_POINT_OFFSET = np.array([0.05, -0.05, 0.01, 0.1])
 
@@ -79,14 +83,27 @@ def mujoco_rate(count: int, dynamics, gains, reference: JointSample) -> float:
     return count * steps / (time.perf_counter() - start)
 
 
-def core_rate(count: int, dynamics, gains, reference: JointSample) -> float:
-    """Arm-steps per second of the core's batched closed loop (RKAM)."""
+def numpy_rate(count: int, dynamics, gains, reference: JointSample) -> float:
+    """Arm-steps per second of numpy's batched closed loop (RKAM), one call per step."""
     q, qd = np.tile(HOME, (count, 1)), np.zeros((count, 4))
     steps = max(ARM_STEPS // count, 20)
     start = time.perf_counter()
     for _ in range(steps):
         q, qd, _ = closed_loop_step(dynamics, gains, reference, q, qd, DT)
     return count * steps / (time.perf_counter() - start)
+
+
+def compiled_rate(count: int, dynamics, gains, reference: JointSample) -> float:
+    """Arm-steps per second of the fleet's compiled closed loop (RKAM), a tick per call."""
+    loop = CompiledLoop.prepared(dynamics, gains, "rkam")
+    q, qd = np.tile(HOME, (count, 1)), np.zeros((count, 4))
+    held = np.stack([reference.position, reference.velocity, reference.acceleration], axis=1)
+    references = np.repeat(held[None], STEPS_PER_CALL, axis=0)  # (steps, count, 3, 4)
+    calls = max(ARM_STEPS // (count * STEPS_PER_CALL), 20)
+    start = time.perf_counter()
+    for _ in range(calls):
+        q, qd, _, _ = loop.run(references, q, qd, DT)
+    return count * calls * STEPS_PER_CALL / (time.perf_counter() - start)
 
 
 def main() -> None:
@@ -96,11 +113,13 @@ def main() -> None:
     for count in ARM_COUNTS:
         target = np.tile(HOME + SET_POINT_OFFSET, (count, 1))
         reference = JointSample(target, np.zeros_like(target), np.zeros_like(target))
-        ours = core_rate(count, dynamics, gains, reference)
+        compiled = compiled_rate(count, dynamics, gains, reference)
+        batched = numpy_rate(count, dynamics, gains, reference)
         theirs = mujoco_rate(count, dynamics, gains, reference)
         print(
-            f"  {count:6d} arms: core {ours / 1e6:6.3f} M, MuJoCo {theirs / 1e6:6.3f} M:"
-            f" core / MuJoCo = {ours / theirs:.2f}"
+            f"  {count:6d} arms: compiled {compiled / 1e6:6.3f} M, numpy {batched / 1e6:6.3f} M,"
+            f" MuJoCo {theirs / 1e6:6.3f} M: compiled / MuJoCo = {compiled / theirs:.2f},"
+            f" numpy / MuJoCo = {batched / theirs:.2f}"
         )
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import os
 import re
 import sys
 import threading
@@ -59,6 +60,7 @@ FLEET_PARAMS = (
     ),
 )
 FLEET_PARAMS_FILES = (*PARAMS_FILES, "fleet.yaml")
+PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # rmw_fastrtps_cpp's, read at rclpy.init
 ARMS_PER_EXECUTOR = 25  # see serve()
 THREADS_PER_EXECUTOR = 4  # goals overlapping in preemptions and cancels, services
 NO_TYPE_DESCRIPTION_SERVICE = Parameter("start_type_description_service", value=False)
@@ -242,6 +244,9 @@ def _spin(executor: PoolExecutor) -> None:
 
 def main(args: list[str] | None = None) -> None:
     sys.setswitchinterval(GIL_SWITCH_INTERVAL)
+    # Fast DDS then sends from a thread of its own, without the GIL the physics thread needs
+    # (rclpy holds it while publishing); a value set in the environment is kept
+    os.environ.setdefault(PUBLICATION_MODE, "ASYNCHRONOUS")
     run(FleetSimulatorNode, args, params_files=FLEET_PARAMS_FILES, serve=serve)
 
 
