@@ -135,6 +135,22 @@ class ArmSnapshot:
         """'' while the simulation runs; else why motion is refused until a reset."""
         return stopped_reason(self.failure)
 
+    def at(self, time: float) -> ArmSnapshot:
+        """This snapshot at simulated ``time`` (s): an arm holding still."""
+        return ArmSnapshot(
+            time,
+            self.position,
+            self.velocity,
+            self.effort,
+            self.reference,
+            self.limits,
+            self.integrator,
+            self.paused,
+            self.failure,
+            self.goal,
+            self.plan,
+        )
+
 
 def stopped_reason(failure: str) -> str:
     """Why motion is refused after ``failure`` ('' if there is none)."""
@@ -237,14 +253,14 @@ class ArmController:
 
     def tick(self, steps: int) -> ArmSnapshot:
         """Apply the commands waiting, step ``steps`` times unless paused, and publish."""
+        self.apply_commands()
         self.start_tick(steps)
         return self.finish_tick()
 
     def start_tick(self, steps: int) -> None:
-        """The first half of :meth:`tick`: apply the commands waiting and hand the simulation
-        ``steps`` steps unless paused (an arm of a fleet integrates them, with the others,
-        before :meth:`finish_tick`)."""
-        self._apply_commands()
+        """The first half of stepping in :meth:`tick`, after its commands: hand the
+        simulation ``steps`` steps unless paused (an arm of a fleet integrates them, with the
+        others, before :meth:`finish_tick`)."""
         self._stepping = not self.paused and self._guarded(self._start_advance, steps) is None
 
     def finish_tick(self) -> ArmSnapshot:
@@ -252,6 +268,25 @@ class ArmController:
         if self._stepping:
             self._guarded(self._finish_advance)
         self._publish()
+        return self.snapshot
+
+    def holds_still(self, steps: int) -> bool:
+        """True if a tick of ``steps`` would only advance this arm's time: it runs, holds a
+        fixed point of its step batch, and has no reference to follow and no goal (whether
+        a command waits is the caller's to know)."""
+        return (
+            self._active is None
+            and not self.paused
+            and not self.motion.active
+            and not self.simulation.failure
+            and self.simulation.at_fixed_point == steps
+        )
+
+    def pass_time(self, steps: int) -> ArmSnapshot:
+        """A tick of an arm that :meth:`holds_still`, its commands applied: its time
+        advances, nothing else changes."""
+        self.simulation.advance(steps)
+        self.snapshot = self.snapshot.at(self.simulation.time)
         return self.snapshot
 
     def serve_until(self, deadline: float) -> ArmSnapshot:
@@ -264,11 +299,11 @@ class ArmController:
                 break
             if command is None:
                 break
-            for owner in {_apply(command), *self._apply_commands()}:
+            for owner in {_apply(command), *self.apply_commands()}:
                 owner._publish()
         return self.snapshot
 
-    def _apply_commands(self) -> set[ArmController]:
+    def apply_commands(self) -> set[ArmController]:
         """Apply every command waiting (in a fleet, for any arm); the controllers they were
         for."""
         owners = set()

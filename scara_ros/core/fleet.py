@@ -167,6 +167,11 @@ class FleetArm:
         return float(self.fleet.time[self.index])
 
     @property
+    def at_fixed_point(self) -> int:
+        """Steps of a batch that leave this held arm as it is (0: unknown)."""
+        return int(self.fleet.at_fixed_point[self.index])
+
+    @property
     def failure(self) -> str:
         """Why the arm stopped, or '' while it runs."""
         return self.fleet.failure[self.index]

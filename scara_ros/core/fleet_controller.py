@@ -28,8 +28,15 @@ class FleetController:
         self.arms[0].wake()
 
     def tick(self, steps: int) -> list[ArmSnapshot]:
-        """Tick every arm ``steps`` steps, integrating them together; their snapshots."""
+        """Tick every arm ``steps`` steps, integrating them together; their snapshots. An
+        arm that holds still and had no command only has its time advanced."""
+        commanded = self.arms[0].apply_commands()  # for every arm: the inbox is shared
+        full = [arm in commanded or not arm.holds_still(steps) for arm in self.arms]
         with self.fleet.batch():
-            for arm in self.arms:
-                arm.start_tick(steps)
-        return [arm.finish_tick() for arm in self.arms]
+            for arm, ticked in zip(self.arms, full, strict=True):
+                if ticked:
+                    arm.start_tick(steps)
+        return [
+            arm.finish_tick() if ticked else arm.pass_time(steps)
+            for arm, ticked in zip(self.arms, full, strict=True)
+        ]

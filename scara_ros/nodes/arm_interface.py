@@ -12,7 +12,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -26,6 +25,7 @@ from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.pacing import RealTimeMeter
 from scara_ros.dds import LATCHED
+from scara_ros.nodes.convert import stamp
 from scara_ros.nodes.executor import Handover
 from scara_ros.nodes.listened import Listened
 from scara_ros.nodes.motion_server import MotionServer
@@ -60,7 +60,6 @@ class ArmInterface:
         self.state_pub = node.create_publisher(JointState, "joint_states", 10)
         self.states_listened = Listened(self.state_pub)
         self.state_bytes = SerializedJointState(JOINT_NAMES)
-        self.state_stamp = Time()
         self.status_pub = node.create_publisher(
             DiagnosticStatus, "scara/simulator_status", LATCHED
         )
@@ -70,15 +69,13 @@ class ArmInterface:
 
     # --- the physics thread --------------------------------------------------------------
 
-    def publish_state(self, snapshot: ArmSnapshot, stamp_ns: int) -> Time:
+    def publish_state(self, snapshot: ArmSnapshot, stamp_ns: int) -> None:
         """Publish joint_states (and controller_state when due) stamped ``stamp_ns``, each
         only while subscribed (a volatile topic: nobody could tell otherwise)."""
-        set_time(self.state_stamp, stamp_ns)
         if self.states_listened():  # an idle arm's cost is mostly this publish
             state = snapshot.position, snapshot.velocity, snapshot.effort
             self.state_pub.publish(self.state_bytes.serialized(stamp_ns, *state))
-        self.trajectories.publish_state(snapshot, self.state_stamp)
-        return self.state_stamp
+        self.trajectories.publish_state(snapshot, stamp_ns)
 
     def status_due(self, snapshot: ArmSnapshot) -> bool:
         """True if the arm's failure changed since the last report."""
@@ -170,14 +167,3 @@ def clock_now_ns(node: Node) -> int:
     from elsewhere) is active, since the node's clock costs more than the rest of a tick."""
     clock = node.get_clock()
     return clock.now().nanoseconds if clock.ros_time_is_active else time.time_ns()
-
-
-def stamp(seconds: float) -> Time:
-    """A stamp of ``seconds``."""
-    result = Time()
-    set_time(result, round(seconds * 1e9))
-    return result
-
-
-def set_time(stamp: Time, nanoseconds: int) -> None:
-    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)

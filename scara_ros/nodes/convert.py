@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
 from sensor_msgs.msg import JointState
 
@@ -72,3 +73,14 @@ def solve_pose(
     position = (point.x, point.y, point.z)
     method = method or IK_METHODS[0]
     return solve_ik_pose(model, position, yaw, elbow, method, seed)
+
+
+def stamp(seconds: float) -> Time:
+    """A stamp of ``seconds``."""
+    result = Time()
+    set_time(result, round(seconds * 1e9))
+    return result
+
+
+def set_time(stamp: Time, nanoseconds: int) -> None:
+    stamp.sec, stamp.nanosec = divmod(nanoseconds, 1_000_000_000)

@@ -39,6 +39,7 @@ from scara_ros.nodes.arm_interface import (
     clock_now_ns,
     report_publishing_failure,
 )
+from scara_ros.nodes.convert import stamp
 from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.params import apply_live, declare, run
 
@@ -128,8 +129,8 @@ class JointSimulatorNode(Node):
         if self.clock_pub is None:
             self.interface.publish_state(snapshot, clock_now_ns(self))
         else:
-            sim_time = self.interface.publish_state(snapshot, round(snapshot.time * 1e9))
-            self.clock_pub.publish(Clock(clock=sim_time))
+            self.interface.publish_state(snapshot, round(snapshot.time * 1e9))
+            self.clock_pub.publish(Clock(clock=stamp(snapshot.time)))
         interface = self.interface
         if self.meter.update(snapshot.time, deadline) or interface.status_due(snapshot):
             interface.publish_status(snapshot, self.meter, live.target_factor)

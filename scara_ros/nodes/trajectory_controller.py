@@ -42,6 +42,7 @@ from scara_ros.core.joint_trajectory import (
 )
 from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.nodes.convert import set_time
 from scara_ros.nodes.goals import AcceptedGoals
 from scara_ros.nodes.listened import Listened
 
@@ -246,20 +247,21 @@ class TrajectoryController:
             return
         self.arm.follow_joint_trajectory(goal)
 
-    def publish_state(self, snapshot: ArmSnapshot, stamp: Time) -> None:
-        """Publish controller_state, stamped ``stamp``, if one is due (state_publish_rate).
+    def publish_state(self, snapshot: ArmSnapshot, stamp_ns: int) -> None:
+        """Publish controller_state, stamped ``stamp_ns`` (ns), if one is due
+        (state_publish_rate).
 
         Called by the physics thread with each joint state, so at most at their rate: a timer
         would wake the executor, whose wait-set rebuild costs more than the message.
         """
-        slot = (stamp.sec * 10**9 + stamp.nanosec) * self.settings().state_publish_rate // 10**9
+        slot = stamp_ns * self.settings().state_publish_rate // 1_000_000_000
         if slot == self.state_slot or not self.state_listened():
             return  # not due, or nobody listens: a fleet's arms skip the costly message
         self.state_slot = slot
         state = self.state_msg
         _fill_points((state.reference, state.feedback, state.error), snapshot)
         state.output.effort = array("d", snapshot.effort)
-        state.header.stamp = stamp
+        set_time(state.header.stamp, stamp_ns)
         self.state_pub.publish(state)
 
     def query_state(
