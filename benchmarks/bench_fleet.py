@@ -22,7 +22,7 @@ from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 
 from scara_interfaces.action import MoveJoints
-from scara_ros.client import spin_for, spin_until_done
+from scara_ros.client import spin_for
 from scara_ros.dds import isolate_dds
 
 BIN = Path(sys.executable).parent
@@ -44,20 +44,38 @@ def fleet_process(names: list[str]) -> subprocess.Popen:
 
 
 class Mover:
-    """Keeps a move running on one arm, alternating between two targets."""
+    """Keeps a move running on one arm, alternating between two targets, without waiting
+    for its answers (all movers go on at once); counts moves and the seconds spent moving
+    (goal accepted to result)."""
 
     def __init__(self, node, namespace: str) -> None:
         self.client = ActionClient(node, MoveJoints, f"{namespace}/scara/move_joints")
-        self.result = None
-        self.count = 0
+        self.sent = self.result = None
+        self.count, self.moving_since, self.moving = 0, 0.0, 0.0
 
-    def keep_moving(self, executor) -> None:
-        if self.result is None or self.result.done():
-            goal = MoveJoints.Goal(positions=TARGETS[self.count % 2])
-            sent = self.client.send_goal_async(goal)
-            if spin_until_done(executor, sent, 5.0) and sent.result().accepted:
-                self.result = sent.result().get_result_async()
+    def keep_moving(self) -> None:
+        """Send the next goal once the last has ended; take up its acceptance."""
+        if self.sent is not None and self.sent.done():
+            if self.sent.result().accepted:
+                self.result = self.sent.result().get_result_async()
+                self.moving_since = time.monotonic()
                 self.count += 1
+            self.sent = None
+        if self.sent is None and (self.result is None or self.result.done()):
+            if self.result is not None:
+                self.moving += time.monotonic() - self.moving_since
+                self.result = None
+            self.sent = self.client.send_goal_async(
+                MoveJoints.Goal(positions=TARGETS[self.count % 2])
+            )
+
+    def start_window(self) -> None:
+        self.count, self.moving_since, self.moving = 0, time.monotonic(), 0.0
+
+    def moving_share(self, start: float, end: float) -> float:
+        """The share of [start, end] (monotonic s) this arm spent moving."""
+        running = end - max(self.moving_since, start) if self.result is not None else 0.0
+        return (self.moving + running) / (end - start)
 
 
 def measure_fleet(executor, node, size: int, moving: int) -> float:
@@ -75,20 +93,25 @@ def measure_fleet(executor, node, size: int, moving: int) -> float:
             listener.stdin.write("count\n")
             listener.stdin.flush()
             assert listener.stdout.readline().strip() == "counting"
+        for mover in movers:
+            mover.start_window()
         cpu0, start = cpu_seconds(fleet.pid), time.monotonic()
         while time.monotonic() - start < WINDOW_SEC:
             for mover in movers:
-                mover.keep_moving(executor)
-            spin_for(executor, 0.05)
-        cpu = (cpu_seconds(fleet.pid) - cpu0) / (time.monotonic() - start)
+                mover.keep_moving()
+            spin_for(executor, 0.01)
+        end = time.monotonic()
+        cpu = (cpu_seconds(fleet.pid) - cpu0) / (end - start)
+        shares = [mover.moving_share(start, end) for mover in movers]
         rates: dict[str, float] = {}
         for listener in listeners:
             rates.update(json.loads(listener.stdout.readline()))
         moves = sum(mover.count for mover in movers)
+        share = f", moving {100 * min(shares):.0f}-{100 * max(shares):.0f} %" if movers else ""
         low = min(rates.values())
         print(
-            f"fleet of {size:3d} arms ({moving} moving, {moves} moves; discovery settled after"
-            f" {settled:.0f} s): rate min {low:6.1f} Hz,"
+            f"fleet of {size:3d} arms ({moving} moving, {moves} moves{share}; discovery settled"
+            f" after {settled:.0f} s): rate min {low:6.1f} Hz,"
             f" mean {sum(rates.values()) / size:6.1f} Hz (every arm >= 95 %:"
             f" {low >= 0.95 * RATE_HZ}); CPU {cpu:.3f} s/s, {cpu / size:.4f} s/s per arm",
             flush=True,

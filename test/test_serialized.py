@@ -40,3 +40,14 @@ def test_a_refilled_state_has_the_layout_of_the_serializer():
     data = state.serialized(3_000_000_250, [1.0, 2.0, 3.0], [-1.0, 0.0, 1.0], [0.5, 0.25, 0.125])
     assert len(data) == len(serialize_message(expected))
     assert deserialize_message(data, JointState) == expected
+
+
+def test_the_same_sequences_again_give_the_new_stamp_and_their_values():
+    state = SerializedJointState(JOINT_NAMES)
+    held = (0.5, -0.25, 0.125, 2.0), (0.0,) * 4, (1.0, 2.0, 3.0, 4.0)
+    state.serialized(1, *held)
+    message = deserialize_message(state.serialized(2_000_000_003, *held), JointState)
+    assert (message.header.stamp.sec, message.header.stamp.nanosec) == (2, 3)
+    assert (tuple(message.position), tuple(message.velocity), tuple(message.effort)) == held
+    moved = deserialize_message(state.serialized(4, (0.0,) * 4, *held[1:]), JointState)
+    assert list(moved.position) == [0.0] * 4

@@ -43,6 +43,7 @@ class SerializedJointState:
         self._stamp_at = _offset(template, self._stamp.pack(*_STAMP_MARK))
         self._vector_at = [_offset(template, self._vector.pack(*marks[f])) for f in _FIELDS]
         self._buffer = bytearray(template)
+        self._packed: tuple = (None, None, None)  # the sequences in the buffer
 
     def serialized(
         self,
@@ -51,13 +52,17 @@ class SerializedJointState:
         velocity: Sequence[float],
         effort: Sequence[float],
     ) -> bytes:
-        """The message stamped ``stamp_ns`` (ns) with these values (one per name)."""
-        buffer, pack = self._buffer, self._vector.pack_into
+        """The message stamped ``stamp_ns`` (ns) with these values (one per name; sequences
+        not changed in place, such as tuples: those of the last call are not packed again)."""
+        buffer = self._buffer
         self._stamp.pack_into(buffer, self._stamp_at, *divmod(stamp_ns, 1_000_000_000))
-        position_at, velocity_at, effort_at = self._vector_at
-        pack(buffer, position_at, *position)
-        pack(buffer, velocity_at, *velocity)
-        pack(buffer, effort_at, *effort)
+        packed = self._packed
+        if position is not packed[0] or velocity is not packed[1] or effort is not packed[2]:
+            pack, (position_at, velocity_at, effort_at) = self._vector.pack_into, self._vector_at
+            pack(buffer, position_at, *position)
+            pack(buffer, velocity_at, *velocity)
+            pack(buffer, effort_at, *effort)
+            self._packed = position, velocity, effort
         return bytes(buffer)
 
 

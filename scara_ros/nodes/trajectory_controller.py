@@ -254,9 +254,11 @@ class TrajectoryController:
         Called by the physics thread with each joint state, so at most at their rate: a timer
         would wake the executor, whose wait-set rebuild costs more than the message.
         """
+        if not self.state_listened():
+            return  # nobody listens: a fleet's arms skip the costly message
         slot = stamp_ns * self.settings().state_publish_rate // 1_000_000_000
-        if slot == self.state_slot or not self.state_listened():
-            return  # not due, or nobody listens: a fleet's arms skip the costly message
+        if slot == self.state_slot:
+            return  # not due
         self.state_slot = slot
         state = self.state_msg
         _fill_points((state.reference, state.feedback, state.error), snapshot)
