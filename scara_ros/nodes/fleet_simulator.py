@@ -61,7 +61,7 @@ FLEET_PARAMS = (
 )
 FLEET_PARAMS_FILES = (*PARAMS_FILES, "fleet.yaml")
 PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # rmw_fastrtps_cpp's, read at rclpy.init
-ARMS_PER_EXECUTOR = 25  # see serve()
+ARMS_PER_EXECUTOR = 10  # see serve()
 THREADS_PER_EXECUTOR = 4  # goals overlapping in preemptions and cancels, services
 NO_TYPE_DESCRIPTION_SERVICE = Parameter("start_type_description_service", value=False)
 _NAMESPACE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
