@@ -32,7 +32,7 @@ from scara_ros.core.model import (
 from scara_ros.core.names import ELBOWS, IK_METHODS
 
 TWO_PI = 2.0 * np.pi
-_TAN_HALF_ANGLE_MIN_SIZE = 64  # below this, np.cos and np.sin are faster
+_TAN_HALF_ANGLE_MIN_SIZE = 2048  # below this, np.cos and np.sin are faster (equal at 2000)
 _BATCH_CHUNK = 16384  # IK poses per numpy pass: 128 KiB temporaries, well inside an L2 cache
 _DISTANCE_TIE = 1e-9  # rad^2: branch distances to the seed this close tie; right wins
 
