@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from test_controller import DT, GAINS, LIMITS, SETTINGS, goal
 
-from scara_ros.core.control import FLOAT_STEPS
+from scara_ros.core.compiled_loop import CompiledLoop, _compiled
+from scara_ros.core.control import FLOAT_STEPS, ComputedTorqueGains
 from scara_ros.core.controller import ArmController
 from scara_ros.core.dynamics import load_dynamics
 from scara_ros.core.fleet import FleetSimulation
@@ -138,3 +139,13 @@ def test_idle_arms_are_not_stepped_but_their_time_goes_on() -> None:
     assert stepped == [[3]]
     np.testing.assert_array_equal(arms.fleet.q[:3], before[:3])
     assert all(s.time == pytest.approx(4 * STEPS * DT) for s in snapshots)
+
+
+def test_new_gains_or_model_values_reuse_the_compiled_loop() -> None:
+    run = _compiled()["_run_arms"]
+    CompiledLoop.prepared(MODEL, GAINS, "rkam")
+    compiled = len(run.signatures)
+    stiffer = ComputedTorqueGains.from_natural_frequency([40.0] * 4, [1.0] * 4)
+    heavier = dataclasses.replace(MODEL, quill_mass=MODEL.quill_mass + 1.0)
+    CompiledLoop.prepared(heavier, stiffer, "rkam")
+    assert len(run.signatures) == compiled  # the same types: nothing compiled again

@@ -13,9 +13,11 @@ libm), in a loop compiled once per process (numba caches nothing for cloned func
 from __future__ import annotations
 
 import types
+from collections import namedtuple
 from collections.abc import Callable
+from dataclasses import fields, is_dataclass
 from functools import cache
-from typing import Any, NamedTuple
+from typing import Any
 
 import numba
 import numpy as np
@@ -23,7 +25,7 @@ import numpy as np
 from scara_ros.core import control, dynamics
 from scara_ros.core.control import ComputedTorqueGains
 from scara_ros.core.dynamics import ScaraDynamics
-from scara_ros.core.integrators import RKAM, RKGM1, RKGM2, ParallelTwoStage, get_stepper
+from scara_ros.core.integrators import RKAM, RKGM1, RKGM2, get_stepper
 
 _FLOAT_PATH = (
     dynamics.float_cos_sin,
@@ -49,57 +51,48 @@ _FLOAT_PATH = (
 )
 
 
-class _Arm(NamedTuple):
-    """The constants of a :class:`TwoLinkArm` that its dynamics functions read."""
-
-    inertia_constants: tuple[float, float, float]
-    gravity_moments: tuple[float, float, float, float]
-    in_plane_gravity: bool
-
-
-class _Model(NamedTuple):
-    """The constants of a :class:`ScaraDynamics` that its dynamics functions read."""
-
-    arm: _Arm
-    quill_mass: float
-    quill_gravity: float
-    wrist_inertia: float
-    viscous_friction: tuple[float, float, float, float]
-    effort_limit: tuple[float, float, float, float]
+def constants(value: Any, **derived: Any) -> Any:
+    """A dataclass instance as a named tuple of its fields (numba reads those), numbers as
+    floats; nested dataclasses too, and ``derived`` attributes (properties) added."""
+    if is_dataclass(value):
+        values = {field.name: constants(getattr(value, field.name)) for field in fields(value)}
+        values.update({name: constants(attribute) for name, attribute in derived.items()})
+        return _tuple_type(type(value).__name__, tuple(values))(**values)
+    if isinstance(value, tuple):
+        return tuple(constants(element) for element in value)
+    is_number = isinstance(value, int | float) and not isinstance(value, bool)
+    return float(value) if is_number else value
 
 
-class _Gains(NamedTuple):
-    kp: tuple[float, float, float, float]
-    kd: tuple[float, float, float, float]
+@cache
+def _tuple_type(name: str, field_names: tuple[str, ...]) -> type:
+    """One named tuple type per name and fields: numba compiles once per type."""
+    return namedtuple(name, field_names)
 
 
-class _Formula(NamedTuple):
-    nodes: tuple[float, ...]
-    weights: tuple[float, ...]
-
-
-def _model(model: ScaraDynamics) -> _Model:
+def _model(model: ScaraDynamics) -> Any:
+    """The model's constants, with those its arm's dynamics read (cached properties)."""
     arm = model.arm
-    return _Model(
-        _Arm(arm.inertia_constants, arm.gravity_moments, arm.in_plane_gravity),
-        float(model.quill_mass),
-        float(model.quill_gravity),
-        float(model.wrist_inertia),
-        tuple(map(float, model.viscous_friction)),
-        tuple(map(float, model.effort_limit)),
-    )
+    derived = {name: getattr(arm, name) for name in _ARM_PROPERTIES}
+    return constants(model)._replace(arm=constants(arm, **derived))
 
 
-def _formula(formula: ParallelTwoStage) -> _Formula:
-    return _Formula(tuple(formula.nodes), tuple(formula.weights))
+_ARM_PROPERTIES = ("inertia_constants", "gravity_moments", "in_plane_gravity")
 
 
 @cache
 def _compiled() -> dict[str, Callable[..., Any]]:
     """The float path's functions compiled, by name, with :func:`_run_arms`."""
     namespace: dict[str, Any] = {**vars(dynamics), **vars(control)}
-    namespace.update(RKAM=_formula(RKAM), RKGM1=_formula(RKGM1), RKGM2=_formula(RKGM2))
-    for function in (*_FLOAT_PATH, _run_arms):
+    formulas = {"RKAM": constants(RKAM), "RKGM1": constants(RKGM1), "RKGM2": constants(RKGM2)}
+    namespace.update(formulas)
+    functions = (*_FLOAT_PATH, _run_arms)
+    for function in functions:  # the merged namespace must not shadow what any one uses
+        own = function.__globals__
+        for name in function.__code__.co_names:
+            if name in own and name not in formulas and namespace[name] is not own[name]:
+                raise RuntimeError(f"{function.__name__}: {name} differs in the namespace")
+    for function in functions:
         clone = types.FunctionType(
             function.__code__, namespace, function.__name__, function.__defaults__
         )
@@ -136,7 +129,7 @@ class CompiledLoop:
     def __init__(self, model: ScaraDynamics, gains: ComputedTorqueGains, integrator: str) -> None:
         get_stepper(integrator)  # ConfigError for an unknown name
         functions = _compiled()
-        self._model, self._gains = _model(model), _Gains(tuple(gains.kp), tuple(gains.kd))
+        self._model, self._gains = _model(model), constants(gains)
         self._step = functions[control.FLOAT_STEPS[integrator].__name__]
         self._run = functions["_run_arms"]
 
