@@ -9,7 +9,8 @@ reference (q_ref, qd_ref, qdd_ref) is a :class:`JointSample`, so a trajectory ge
 feed it; :meth:`JointSample.at_rest` (zero rate and acceleration) holds a position.
 
 The loop holds the torque over each control step (zero-order hold) and steps the arm with
-a chosen stepper; :class:`SingleArmLoop` is the same loop for one arm in Python floats.
+a chosen stepper; :class:`SingleArmLoop` is the same loop for one arm in Python floats,
+the code a fleet runs compiled (:mod:`scara_ros.core.compiled_loop`).
 """
 
 from __future__ import annotations
