@@ -36,6 +36,7 @@ _FLOAT_PATH = (
     dynamics.solve_scara,
     dynamics._solve_block,
     dynamics.apply_scara,
+    dynamics._apply_block,
     control.torque_terms,
     control.servo_accelerations,
     control._saturated,
@@ -53,10 +54,15 @@ _FLOAT_PATH = (
 
 def constants(value: Any, **derived: Any) -> Any:
     """A dataclass instance as a named tuple of its fields (numba reads those), numbers as
-    floats; nested dataclasses too, and ``derived`` attributes (properties) added."""
+    floats; nested dataclasses too; ``derived`` values (constants already) added or put in
+    place of fields."""
     if is_dataclass(value):
-        values = {field.name: constants(getattr(value, field.name)) for field in fields(value)}
-        values.update({name: constants(attribute) for name, attribute in derived.items()})
+        values = {
+            field.name: constants(getattr(value, field.name))
+            for field in fields(value)
+            if field.name not in derived
+        }
+        values.update(derived)
         return _tuple_type(type(value).__name__, tuple(values))(**values)
     if isinstance(value, tuple):
         return tuple(constants(element) for element in value)
@@ -70,14 +76,14 @@ def _tuple_type(name: str, field_names: tuple[str, ...]) -> type:
     return namedtuple(name, field_names)
 
 
+_ARM_PROPERTIES = ("inertia_constants", "gravity_moments", "in_plane_gravity")
+
+
 def _model(model: ScaraDynamics) -> Any:
     """The model's constants, with those its arm's dynamics read (cached properties)."""
     arm = model.arm
-    derived = {name: getattr(arm, name) for name in _ARM_PROPERTIES}
-    return constants(model)._replace(arm=constants(arm, **derived))
-
-
-_ARM_PROPERTIES = ("inertia_constants", "gravity_moments", "in_plane_gravity")
+    derived = {name: constants(getattr(arm, name)) for name in _ARM_PROPERTIES}
+    return constants(model, arm=constants(arm, **derived))
 
 
 @cache

@@ -303,15 +303,15 @@ def _solve_block(inertia: Terms, r1: Scalar, r2: Scalar) -> tuple[Scalar, Scalar
 
 def apply_scara(inertia: Terms, bias: Terms, qdd: Sequence[Scalar]) -> Terms:
     """tau = M q'' + bias of the 4 joints."""
+    wrist = inertia[4] * (qdd[0] + qdd[1] - qdd[3])  # J4 w', the wrist's yaw acceleration
+    tau1, tau2 = _apply_block(inertia, bias, qdd[0], qdd[1])
+    return tau1 + wrist, tau2 + wrist, inertia[3] * qdd[2] + bias[2], bias[3] - wrist
+
+
+def _apply_block(inertia: Terms, bias: Terms, x1: Scalar, x2: Scalar) -> tuple[Scalar, Scalar]:
+    """[A11 A12; A12 A22] (x1, x2) + (bias1, bias2)."""
     a11, a12, a22 = inertia[0], inertia[1], inertia[2]
-    x1, x2 = qdd[0], qdd[1]
-    wrist = inertia[4] * (x1 + x2 - qdd[3])  # J4 w', the wrist's yaw acceleration torque
-    return (
-        a11 * x1 + a12 * x2 + bias[0] + wrist,
-        a12 * x1 + a22 * x2 + bias[1] + wrist,
-        inertia[3] * qdd[2] + bias[2],
-        bias[3] - wrist,
-    )
+    return a11 * x1 + a12 * x2 + bias[0], a12 * x1 + a22 * x2 + bias[1]
 
 
 @dataclass(frozen=True)
@@ -382,9 +382,7 @@ def apply_dynamics(inertia: Terms, bias: Terms, qdd: Sequence[Scalar]) -> Terms:
     """tau = M q'' + bias per component (2 or 4 joints)."""
     if len(qdd) == 4:
         return apply_scara(inertia, bias, qdd)
-    a11, a12, a22 = inertia[0], inertia[1], inertia[2]
-    x1, x2 = qdd[0], qdd[1]
-    return a11 * x1 + a12 * x2 + bias[0], a12 * x1 + a22 * x2 + bias[1]
+    return _apply_block(inertia, bias, qdd[0], qdd[1])
 
 
 def kinetic_energy_terms(inertia: Terms, qd: Sequence[Scalar]) -> Scalar:
