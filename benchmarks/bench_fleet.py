@@ -30,9 +30,9 @@ CASES = ((10, 10), (25, 0), (50, 0), (50, 10), (100, 0), (100, 10))  # (arms, mo
 ARMS_PER_LISTENER = 100  # one listener: fewer processes compete for the 2 cores
 RATE_HZ, WINDOW_SEC = 100.0, 10.0
 # Participants that join keep the fleet's DDS threads busy for tens of seconds while the
-# fleet's endpoints are sent to them: the window starts once the fleet's CPU use (s/s) in
-# two DISCOVERY_POLL_SEC windows in a row differs by less than STEADY, or after
-# DISCOVERY_MAX_SEC.
+# fleet's endpoints are sent to them: once the listeners hear every arm (the fleet is built),
+# the window starts when the fleet's CPU use (s/s) in two DISCOVERY_POLL_SEC windows in a
+# row differs by less than STEADY, or after DISCOVERY_MAX_SEC.
 STEADY, DISCOVERY_POLL_SEC, DISCOVERY_MAX_SEC = 0.1, 3.0, 60.0
 TARGETS = ([0.6, 1.1, 0.1, -0.5], [0.0, 0.5, 0.0, 0.0])  # back and forth
 
@@ -88,6 +88,8 @@ def measure_fleet(executor, node, size: int, moving: int) -> float:
     try:
         for mover in movers:
             assert mover.client.wait_for_server(timeout_sec=60)
+        for listener in listeners:
+            assert listener.stdout.readline().strip() == "heard"
         settled = wait_for_discovery(executor, fleet.pid)
         for listener in listeners:
             listener.stdin.write("count\n")
@@ -110,8 +112,8 @@ def measure_fleet(executor, node, size: int, moving: int) -> float:
         share = f", moving {100 * min(shares):.0f}-{100 * max(shares):.0f} %" if movers else ""
         low = min(rates.values())
         print(
-            f"fleet of {size:3d} arms ({moving} moving, {moves} moves{share}; discovery settled"
-            f" after {settled:.0f} s): rate min {low:6.1f} Hz,"
+            f"fleet of {size:3d} arms ({moving} moving, {moves} moves{share}; CPU steady"
+            f" {settled:.0f} s after every arm was heard): rate min {low:6.1f} Hz,"
             f" mean {sum(rates.values()) / size:6.1f} Hz (every arm >= 95 %:"
             f" {low >= 0.95 * RATE_HZ}); CPU {cpu:.3f} s/s, {cpu / size:.4f} s/s per arm",
             flush=True,

@@ -80,7 +80,8 @@ def stop(process: subprocess.Popen) -> None:
 
 def start_listener(namespaces: list[str], settle: float = SETTLE_SEC) -> subprocess.Popen:
     """A listener process for ``namespaces`` that starts counting ``settle`` s after it has
-    heard from each, or, with a negative ``settle``, once a line comes on its stdin."""
+    heard from each, or, with a negative ``settle``, says 'heard' then and starts once a line
+    comes on its stdin."""
     command = [sys.executable, __file__, "--listen", str(settle), *namespaces]
     return subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
 
@@ -115,6 +116,7 @@ def listen(settle: float, namespaces: list[str]) -> None:
     if settle >= 0.0:
         sweep_for(settle)  # discovery and start-up settle
     else:
+        print("heard", flush=True)
         told = threading.Event()
         threading.Thread(target=lambda: (sys.stdin.readline(), told.set()), daemon=True).start()
         sweep_for(float("inf"), until=told.is_set)

@@ -1,0 +1,44 @@
+"""The Fast DDS profile the entry points load (config/fastdds.xml) is one Fast DDS accepts:
+it ignores, with an error on the console, a profile it cannot parse."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from scara_ros.core.params import config_path
+
+PUBLISH_ONCE = """
+import rclpy
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node("profile_check")
+node.create_publisher(String, "profile_check", 10).publish(String(data="x"))
+node.destroy_node()
+rclpy.shutdown()
+"""
+
+
+def fast_dds_console(profile: Path) -> str:
+    """What a process that creates a node and a writer under ``profile`` prints."""
+    env = dict(os.environ, FASTRTPS_DEFAULT_PROFILES_FILE=str(profile))
+    run = subprocess.run(
+        [sys.executable, "-c", PUBLISH_ONCE], env=env, capture_output=True, text=True, timeout=60
+    )
+    assert run.returncode == 0, run.stderr
+    return run.stdout + run.stderr
+
+
+def test_fast_dds_loads_the_shipped_profile_without_an_error() -> None:
+    assert "Error" not in fast_dds_console(config_path("fastdds.xml"))
+
+
+def test_a_misspelt_qos_element_is_reported(tmp_path: Path) -> None:
+    text = config_path("fastdds.xml").read_text()
+    assert "disable_heartbeat_piggyback" in text
+    misspelt = tmp_path / "fastdds.xml"
+    misspelt.write_text(text.replace("disable_heartbeat_piggyback", "disable_heartbeat_piggybak"))
+    console = fast_dds_console(misspelt)
+    assert "XMLPARSER" in console and "disable_heartbeat_piggybak" in console
