@@ -136,20 +136,14 @@ class ArmSnapshot:
         return stopped_reason(self.failure)
 
     def at(self, time: float) -> ArmSnapshot:
-        """This snapshot at simulated ``time`` (s): an arm holding still."""
-        return ArmSnapshot(
-            time,
-            self.position,
-            self.velocity,
-            self.effort,
-            self.reference,
-            self.limits,
-            self.integrator,
-            self.paused,
-            self.failure,
-            self.goal,
-            self.plan,
-        )
+        """This snapshot at simulated ``time`` (s): an arm holding still.
+
+        A copy of the fields, not a call of ``__init__``: a frozen dataclass sets each field
+        through ``object.__setattr__``, twice the cost, and a fleet makes one per held arm per
+        tick."""
+        held = object.__new__(ArmSnapshot)
+        held.__dict__.update(self.__dict__, time=time)
+        return held
 
 
 def stopped_reason(failure: str) -> str:
@@ -282,10 +276,10 @@ class ArmController:
             and self.simulation.at_fixed_point == steps
         )
 
-    def pass_time(self, steps: int) -> ArmSnapshot:
-        """A tick of an arm that :meth:`holds_still`, its commands applied: its time
-        advances, nothing else changes."""
-        self.simulation.advance(steps)
+    def time_passed(self) -> ArmSnapshot:
+        """The snapshot after a tick of an arm that :meth:`holds_still`, its commands
+        applied, in which only its simulation's time advanced (a fleet advances the time of
+        all such arms at once)."""
         self.snapshot = self.snapshot.at(self.simulation.time)
         return self.snapshot
 

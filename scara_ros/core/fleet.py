@@ -89,6 +89,11 @@ class FleetSimulation:
         from another thread before a :meth:`reconfigure`, which then does not stall."""
         CompiledLoop.prepared(self.model, self.gains, integrator)
 
+    def pass_time(self, arms: list[int], steps: int) -> None:
+        """Advance the time of ``arms``, each holding a fixed point of ``steps`` steps (see
+        :meth:`schedule`), by ``steps`` steps."""
+        self.time[arms] += steps * self.settings.dt
+
     def schedule(self, arm: int, steps: int, reference: Reference | None) -> None:
         """Step ``arm`` ``steps`` times tracking ``reference`` (sampled now, at the start of
         each step) or holding its last command: in this batch, or at once outside one."""

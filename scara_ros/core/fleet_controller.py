@@ -36,7 +36,8 @@ class FleetController:
             for arm, ticked in zip(self.arms, full, strict=True):
                 if ticked:
                     arm.start_tick(steps)
+        self.fleet.pass_time([index for index, ticked in enumerate(full) if not ticked], steps)
         return [
-            arm.finish_tick() if ticked else arm.pass_time(steps)
+            arm.finish_tick() if ticked else arm.time_passed()
             for arm, ticked in zip(self.arms, full, strict=True)
         ]
