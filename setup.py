@@ -11,7 +11,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", [*glob("config/*.yaml"), "config/fastdds.xml"]),
+        (f"share/{PACKAGE}/config", [*glob("config/*.yaml"), *glob("config/*.xml")]),
         (f"share/{PACKAGE}/urdf", glob("urdf/*.urdf")),
     ],
     package_data={"scara_ros.panel": ["static/*"]},

@@ -20,10 +20,17 @@ _DOMAIN_IDS = range(1, 101)
 _held: list[int] = []
 
 
-def use_scara_profile() -> None:
-    """Point Fast DDS at ``config/fastdds.xml`` (quick periodic announcements) unless the
-    user chose a profile file. Must run before the process's first rclpy context."""
-    os.environ.setdefault(PROFILES_FILE_VAR, str(config_path("fastdds.xml")))
+PROFILE, FLEET_PROFILE = "fastdds.xml", "fleet_fastdds.xml"  # in config/
+
+
+def use_scara_profile(name: str = PROFILE) -> None:
+    """Point Fast DDS at ``config/<name>`` (quick periodic announcements; the fleet's: and
+    writers for many streams) unless the user chose a profile file of their own; one of
+    the package's, as :func:`isolate_dds` sets for a run's processes, gives way. Must run
+    before the process's first rclpy context."""
+    chosen = os.environ.get(PROFILES_FILE_VAR)
+    if chosen is None or chosen in {str(config_path(each)) for each in (PROFILE, FLEET_PROFILE)}:
+        os.environ[PROFILES_FILE_VAR] = str(config_path(name))
 
 
 def isolate_dds() -> int:

@@ -1,5 +1,6 @@
-"""The Fast DDS profile the entry points load (config/fastdds.xml) is one Fast DDS accepts:
-it ignores, with an error on the console, a profile it cannot parse."""
+"""The Fast DDS profiles the entry points load (config/fastdds.xml, the fleet's
+config/fleet_fastdds.xml) are ones Fast DDS accepts: it ignores, with an error on the
+console, a profile it cannot parse. A profile of the user's is kept."""
 
 from __future__ import annotations
 
@@ -8,7 +9,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from scara_ros.core.params import config_path
+from scara_ros.dds import FLEET_PROFILE, PROFILE, PROFILES_FILE_VAR, use_scara_profile
 
 PUBLISH_ONCE = """
 import rclpy
@@ -31,14 +35,27 @@ def fast_dds_console(profile: Path) -> str:
     return run.stdout + run.stderr
 
 
-def test_fast_dds_loads_the_shipped_profile_without_an_error() -> None:
-    assert "Error" not in fast_dds_console(config_path("fastdds.xml"))
+@pytest.mark.parametrize("name", [PROFILE, FLEET_PROFILE])
+def test_fast_dds_loads_the_shipped_profile_without_an_error(name: str) -> None:
+    assert "Error" not in fast_dds_console(config_path(name))
 
 
 def test_a_misspelt_qos_element_is_reported(tmp_path: Path) -> None:
-    text = config_path("fastdds.xml").read_text()
+    text = config_path(FLEET_PROFILE).read_text()
     assert "disable_heartbeat_piggyback" in text
     misspelt = tmp_path / "fastdds.xml"
     misspelt.write_text(text.replace("disable_heartbeat_piggyback", "disable_heartbeat_piggybak"))
     console = fast_dds_console(misspelt)
     assert "XMLPARSER" in console and "disable_heartbeat_piggybak" in console
+
+
+def test_the_fleet_profile_replaces_the_packages_own_but_not_the_users(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.setenv(PROFILES_FILE_VAR, str(config_path(PROFILE)))  # as isolate_dds sets
+    use_scara_profile(FLEET_PROFILE)
+    assert os.environ[PROFILES_FILE_VAR] == str(config_path(FLEET_PROFILE))
+    own = str(tmp_path / "mine.xml")
+    monkeypatch.setenv(PROFILES_FILE_VAR, own)
+    use_scara_profile(FLEET_PROFILE)
+    assert os.environ[PROFILES_FILE_VAR] == own

@@ -32,6 +32,7 @@ from scara_ros.core.model import joint_errors
 from scara_ros.core.pacing import Pacer, RealTimeMeter
 from scara_ros.core.params import ConfigError, ParamSpec, StringList
 from scara_ros.core.urdf import robot_urdf
+from scara_ros.dds import FLEET_PROFILE
 from scara_ros.nodes.arm_interface import (
     ArmInterface,
     answer,
@@ -247,7 +248,13 @@ def main(args: list[str] | None = None) -> None:
     # Fast DDS then sends from a thread of its own, without the GIL the physics thread needs
     # (rclpy holds it while publishing); a value set in the environment is kept
     os.environ.setdefault(PUBLICATION_MODE, "ASYNCHRONOUS")
-    run(FleetSimulatorNode, args, params_files=FLEET_PARAMS_FILES, serve=serve)
+    run(
+        FleetSimulatorNode,
+        args,
+        params_files=FLEET_PARAMS_FILES,
+        serve=serve,
+        dds_profile=FLEET_PROFILE,  # writers for a hundred streams: see the file
+    )
 
 
 if __name__ == "__main__":

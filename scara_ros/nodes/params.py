@@ -25,7 +25,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from scara_ros.core.params import ConfigError, ParamSpec, ParamValue, StringList, config_path
-from scara_ros.dds import use_scara_profile
+from scara_ros.dds import PROFILE, use_scara_profile
 
 RCLError = rclpy_implementation.RCLError
 
@@ -115,8 +115,10 @@ def run(
     params_files: Iterable[str] = DEFAULT_PARAMS_FILES,
     executor: Callable[[], Executor] = SingleThreadedExecutor,
     serve: Callable[[Node], None] | None = None,
+    dds_profile: str = PROFILE,
 ) -> None:
-    """Start a node with the default parameter files, spin it (or hand it to ``serve``,
+    """Start a node with the default parameter files and the package's Fast DDS profile
+    ``dds_profile`` (see :func:`use_scara_profile`), spin it (or hand it to ``serve``,
     which returns when the process is to stop), and stop it cleanly.
 
     Invalid configuration ends the process with a message naming the parameter and the bound
@@ -124,7 +126,7 @@ def run(
     """
     argv = list(sys.argv if args is None else args)
     try:
-        use_scara_profile()
+        use_scara_profile(dds_profile)
         rclpy.init(args=with_default_params(argv, params_files))
         node = make_node()
         gc.freeze()  # what start made lives on: spare each full collection from walking it
