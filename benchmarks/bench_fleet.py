@@ -4,8 +4,11 @@ For fleets of 10 to 100 arms, idle or with 10 moving (1 kHz physics,
 100 Hz joint_states each): the rate of every arm's /joint_states at subscribers in other
 processes (one listener process per 100 arms, raw messages), moves running back and forth,
 and the fleet's CPU seconds per second per arm; then the same for one idle single-arm
-simulator process, the baseline of the ratio. Targets (issue 13): at 100 arms every arm at
-least 95 % of its rate; CPU per idle arm at most a tenth of one single-arm process.
+simulator process, the baseline of the ratio. The listeners subscribe reliably (rclpy's
+default); the idle 100 and the single process are measured again with best-effort
+subscriptions, as robot_state_publisher and the Jacobian node subscribe to joint states.
+Targets (issue 13): at 100 arms every arm at least 95 % of its rate; CPU per idle arm at
+most a tenth of one single-arm process.
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ from scara_ros.dds import isolate_dds
 
 BIN = Path(sys.executable).parent
 CASES = ((10, 10), (25, 0), (50, 0), (50, 10), (100, 0), (100, 10))  # (arms, moving)
+IDLE_CASE = (100, 0)  # measured again with best-effort subscribers
+QOS = {False: "", True: " (best-effort subscribers)"}
 ARMS_PER_LISTENER = 100  # one listener: fewer processes compete for the 2 cores
 RATE_HZ, WINDOW_SEC = 100.0, 10.0
 # Participants that join keep the fleet's DDS threads busy for tens of seconds while the
@@ -78,12 +83,12 @@ class Mover:
         return (self.moving + running) / (end - start)
 
 
-def measure_fleet(executor, node, size: int, moving: int) -> float:
+def measure_fleet(executor, node, size: int, moving: int, best_effort: bool = False) -> float:
     names = [f"fleet/arm{i}" for i in range(size)]
     namespaces = [f"/{name}" for name in names]
     fleet = fleet_process(names)
     groups = [namespaces[k : k + ARMS_PER_LISTENER] for k in range(0, size, ARMS_PER_LISTENER)]
-    listeners = [start_listener(group, settle=-1.0) for group in groups]
+    listeners = [start_listener(group, -1.0, best_effort) for group in groups]
     movers = [Mover(node, namespace) for namespace in namespaces[:moving]]
     try:
         for mover in movers:
@@ -112,7 +117,8 @@ def measure_fleet(executor, node, size: int, moving: int) -> float:
         share = f", moving {100 * min(shares):.0f}-{100 * max(shares):.0f} %" if movers else ""
         low = min(rates.values())
         print(
-            f"fleet of {size:3d} arms ({moving} moving, {moves} moves{share}; CPU steady"
+            f"fleet of {size:3d} arms{QOS[best_effort]} ({moving} moving, {moves} moves{share};"
+            " CPU steady"
             f" {settled:.0f} s after every arm was heard): rate min {low:6.1f} Hz,"
             f" mean {sum(rates.values()) / size:6.1f} Hz (every arm >= 95 %:"
             f" {low >= 0.95 * RATE_HZ}); CPU {cpu:.3f} s/s, {cpu / size:.4f} s/s per arm",
@@ -137,20 +143,20 @@ def wait_for_discovery(executor, pid: int) -> float:
     return time.monotonic() - start
 
 
-def measure_single(executor) -> float:
+def measure_single(executor, best_effort: bool = False) -> float:
     process = subprocess.Popen(
         [str(BIN / "scara_joint_simulator"), "--ros-args", "-r", "__ns:=/single"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    listener = start_listener(["/single"])
+    listener = start_listener(["/single"], best_effort=best_effort)
     try:
         assert listener.stdout.readline().strip() == "counting"
         cpu0, start = cpu_seconds(process.pid), time.monotonic()
         spin_for(executor, WINDOW_SEC)
         cpu = (cpu_seconds(process.pid) - cpu0) / (time.monotonic() - start)
         listener.stdout.readline()
-        print(f"one single-arm process, idle: CPU {cpu:.4f} s/s", flush=True)
+        print(f"one single-arm process{QOS[best_effort]}, idle: CPU {cpu:.4f} s/s", flush=True)
         return cpu
     finally:
         for each in (process, listener):
@@ -166,11 +172,17 @@ def main() -> None:
     try:
         single = measure_single(executor)
         per_arm = {case: measure_fleet(executor, node, *case) for case in CASES}
+        single_best_effort = measure_single(executor, best_effort=True)
+        idle_best_effort = measure_fleet(executor, node, *IDLE_CASE, best_effort=True)
         for (size, moving), cost in per_arm.items():
             print(
                 f"fleet of {size} arms, {moving} moving: CPU per arm {cost / single:.3f} x one"
                 " single-arm process (target: <= 0.1 per idle arm)"
             )
+        print(
+            f"fleet of {IDLE_CASE[0]} arms, idle, best-effort subscribers: CPU per arm"
+            f" {idle_best_effort / single_best_effort:.3f} x one single-arm process"
+        )
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

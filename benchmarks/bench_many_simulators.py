@@ -24,6 +24,7 @@ from pathlib import Path
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from scara_ros.client import spin_for
@@ -36,6 +37,7 @@ ARMS_PER_LISTENER = 8
 SETTLE_SEC = 3.0  # s a listener waits, once it hears every arm, before counting
 SWEEP_SEC, QUEUE_DEPTH = 0.01, 100  # a listener takes its messages every 10 ms
 TICKS_PER_SEC = os.sysconf("SC_CLK_TCK")
+BEST_EFFORT = ReliabilityPolicy.BEST_EFFORT
 
 
 def cpu_seconds(pid: int) -> float:
@@ -78,15 +80,19 @@ def stop(process: subprocess.Popen) -> None:
         process.kill()
 
 
-def start_listener(namespaces: list[str], settle: float = SETTLE_SEC) -> subprocess.Popen:
-    """A listener process for ``namespaces`` that starts counting ``settle`` s after it has
-    heard from each, or, with a negative ``settle``, says 'heard' then and starts once a line
-    comes on its stdin."""
-    command = [sys.executable, __file__, "--listen", str(settle), *namespaces]
+def start_listener(
+    namespaces: list[str], settle: float = SETTLE_SEC, best_effort: bool = False
+) -> subprocess.Popen:
+    """A listener process for ``namespaces`` (reliable subscriptions, or best effort as
+    robot_state_publisher's and the Jacobian node's) that starts counting ``settle`` s
+    after it has heard from each, or, with a negative ``settle``, says 'heard' then and
+    starts once a line comes on its stdin."""
+    reliability = BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
+    command = [sys.executable, __file__, "--listen", str(settle), reliability.name, *namespaces]
     return subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
 
 
-def listen(settle: float, namespaces: list[str]) -> None:
+def listen(settle: float, reliability: ReliabilityPolicy, namespaces: list[str]) -> None:
     """Count raw /joint_states messages of ``namespaces``; print 'counting' when the window
     starts and, at its end, the rate of each (JSON).
 
@@ -95,9 +101,10 @@ def listen(settle: float, namespaces: list[str]) -> None:
     every subscription for each message (160 us per message at 100 arms, most of a core)."""
     rclpy.init()
     node = rclpy.create_node("bench_listener")
+    qos = QoSProfile(depth=QUEUE_DEPTH, reliability=reliability)
     subscriptions = {
         namespace: node.create_subscription(
-            JointState, f"{namespace}/joint_states", lambda _: None, QUEUE_DEPTH, raw=True
+            JointState, f"{namespace}/joint_states", lambda _: None, qos, raw=True
         )
         for namespace in namespaces
     }
@@ -163,7 +170,7 @@ def measure(executor, node, count: int) -> None:
 
 def main() -> None:
     if sys.argv[1:2] == ["--listen"]:
-        listen(float(sys.argv[2]), sys.argv[3:])
+        listen(float(sys.argv[2]), ReliabilityPolicy[sys.argv[3]], sys.argv[4:])
         return
     isolate_dds()
     rclpy.init()
