@@ -37,7 +37,6 @@ ARMS_PER_LISTENER = 8
 SETTLE_SEC = 3.0  # s a listener waits, once it hears every arm, before counting
 SWEEP_SEC, QUEUE_DEPTH = 0.01, 100  # a listener takes its messages every 10 ms
 TICKS_PER_SEC = os.sysconf("SC_CLK_TCK")
-BEST_EFFORT = ReliabilityPolicy.BEST_EFFORT
 
 
 def cpu_seconds(pid: int) -> float:
@@ -87,7 +86,7 @@ def start_listener(
     robot_state_publisher's and the Jacobian node's) that starts counting ``settle`` s
     after it has heard from each, or, with a negative ``settle``, says 'heard' then and
     starts once a line comes on its stdin."""
-    reliability = BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
+    reliability = ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
     command = [sys.executable, __file__, "--listen", str(settle), reliability.name, *namespaces]
     return subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
 

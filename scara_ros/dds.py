@@ -24,9 +24,9 @@ PROFILE, FLEET_PROFILE = "fastdds.xml", "fleet_fastdds.xml"  # in config/
 
 
 def use_scara_profile(name: str = PROFILE) -> None:
-    """Point Fast DDS at ``config/<name>`` (quick periodic announcements; the fleet's: and
-    writers for many streams) unless the user chose a profile file of their own; one of
-    the package's, as :func:`isolate_dds` sets for a run's processes, gives way. Must run
+    """Point Fast DDS at ``config/<name>`` (quick periodic announcements; the fleet's also
+    has writers for many streams) unless the user chose a profile file of their own; one of
+    the package's, as :func:`isolate_dds` exports to a run's processes, gives way. Must run
     before the process's first rclpy context."""
     chosen = os.environ.get(PROFILES_FILE_VAR)
     if chosen is None or chosen in {str(config_path(each)) for each in (PROFILE, FLEET_PROFILE)}:

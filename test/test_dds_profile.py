@@ -1,12 +1,14 @@
 """The Fast DDS profiles the entry points load (config/fastdds.xml, the fleet's
-config/fleet_fastdds.xml) are ones Fast DDS accepts: it ignores, with an error on the
-console, a profile it cannot parse. A profile of the user's is kept."""
+config/fleet_fastdds.xml, which repeats the first's participant: Fast DDS profiles include
+no other file) are ones Fast DDS accepts: it ignores, with an error on the console, a
+profile it cannot parse. A profile of the user's is kept."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
@@ -38,6 +40,14 @@ def fast_dds_console(profile: Path) -> str:
 @pytest.mark.parametrize("name", [PROFILE, FLEET_PROFILE])
 def test_fast_dds_loads_the_shipped_profile_without_an_error(name: str) -> None:
     assert "Error" not in fast_dds_console(config_path(name))
+
+
+def test_the_fleet_profile_has_the_participant_of_the_entry_points() -> None:
+    def participant(name: str) -> bytes:
+        element = ET.parse(config_path(name)).getroot().find(".//{*}participant")
+        return ET.canonicalize(ET.tostring(element), strip_text=True).encode()
+
+    assert participant(FLEET_PROFILE) == participant(PROFILE)
 
 
 def test_a_misspelt_qos_element_is_reported(tmp_path: Path) -> None:
