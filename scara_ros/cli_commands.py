@@ -37,7 +37,7 @@ if TYPE_CHECKING:  # actions and numpy are imported where used: `scara ik` start
     from scara_ros.core.model import ScaraModel
 
 STOP_TIMEOUT_SEC = 10.0  # bringup: how long children get to exit after SIGINT
-SILENCE_SEC = 2.0  # move: no feedback for this long means the action server is gone
+SILENCE_SEC = 2.0  # move: feedback that stops this long means the action server is gone
 REFRESH_SEC = 0.1  # state table and progress bar
 BAR_WIDTH = 30
 HINT = "is `scara bringup` running?"
@@ -258,20 +258,37 @@ def progress_bar(feedback: Any) -> str:
 
 
 class GoalWatch:
-    """Feedback of one goal: draws the progress bar and remembers when the server last spoke."""
+    """Feedback of one goal: draws the progress bar and remembers when the server last spoke.
 
-    def __init__(self) -> None:
+    A server may learn of this client's feedback subscription only after it accepted the
+    goal (discovery is not symmetric): until the first feedback, silence is measured from
+    the acceptance against the user's --timeout rather than SILENCE_SEC.
+    """
+
+    def __init__(self, first_within: float) -> None:
+        self.first_within = first_within
+        self.heard = False
         self.last_heard = time.monotonic()
         self.last_drawn = 0.0
 
+    def accepted(self) -> None:
+        self.last_heard = time.monotonic()
+
     def on_feedback(self, message: Any) -> None:
+        self.heard = True
         self.last_heard = time.monotonic()
         if self.last_heard - self.last_drawn >= REFRESH_SEC:
             self.last_drawn = self.last_heard
             print(progress_bar(message.feedback), end="", file=sys.stderr, flush=True)
 
-    def silent_for(self) -> float:
-        return time.monotonic() - self.last_heard
+    def silence(self) -> str:
+        """Why the server counts as gone ('' while it does not): its feedback stopped."""
+        silent, limit = time.monotonic() - self.last_heard, SILENCE_SEC
+        if not self.heard:
+            limit = max(self.first_within, SILENCE_SEC)
+        if silent <= limit:
+            return ""
+        return f"no feedback for {silent:.1f} s (limit {limit:g} s)"
 
 
 def wait_for_result(
@@ -280,15 +297,19 @@ def wait_for_result(
     """The goal's result response; on Ctrl-C (``interrupted[0]``, set even before the goal was
     accepted) cancel it and raise CliError (exit 130).
 
-    A server that leaves the graph, or sends no feedback for SILENCE_SEC, raises CliError
-    (exit 3).
+    A server that leaves the graph, or whose feedback stops (see :class:`GoalWatch`), raises
+    CliError (exit 3).
     """
+    watch.accepted()
     future = handle.get_result_async()
     while not future.done():
         if interrupted[0]:
             cancel_goal(ros, handle, future)
-        if not client.server_is_ready() or watch.silent_for() > SILENCE_SEC:
-            raise CliError("lost the action server: the goal's outcome is unknown", NO_NODE)
+        why = "it left the graph" if not client.server_is_ready() else watch.silence()
+        if why:
+            raise CliError(
+                f"lost the action server ({why}): the goal's outcome is unknown", NO_NODE
+            )
         ros.spin_once()
     return future.result()
 
@@ -331,7 +352,7 @@ def run_move(args: argparse.Namespace) -> int:
         if args.pose is not None:
             request = ik_request(args.pose, args.yaw, args.elbow)
             refused(ros.call(SolveIK, "/scara/solve_ik", request))
-        watch = GoalWatch()
+        watch = GoalWatch(first_within=ros.timeout)
         # Feedback (and the user's Ctrl-C after seeing it) can come before the acceptance.
         with signal_flag(signal.SIGINT) as interrupted:
             sent = client.send_goal_async(goal, feedback_callback=watch.on_feedback)

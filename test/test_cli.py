@@ -11,11 +11,13 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from conftest import BIN, NodeProcess, start_node
 
+from scara_ros import cli_commands
 from scara_ros.cli import DEFAULT_TIMEOUT_SEC, main
 from scara_ros.core.kinematics import forward
 from scara_ros.core.model import JOINT_NAMES, load_model
@@ -57,6 +59,17 @@ def scara(*args: str, domain: str | None = None) -> subprocess.CompletedProcess:
         env=env,
         timeout=60,
     )
+
+
+def until_progress(process: subprocess.Popen) -> str:
+    """What ``process`` wrote to stderr until its progress bar showed a percentage (the goal
+    runs); fails with that text if it ended first."""
+    text = ""
+    while not text.endswith("%"):
+        char = process.stderr.read(1)
+        assert char, f"ended before any progress: {text}"
+        text += char
+    return text
 
 
 def printed_joints(text: str) -> list[float]:
@@ -137,15 +150,15 @@ def test_ctrl_c_cancels_the_goal_and_exits_130():
     move = ["move", "--joints", "2.0", "2.0", "0.3", "4.0", "--scaling", "0.2"]
     process = subprocess.Popen(
         [sys.executable, "-m", "scara_ros.cli", *move, "--timeout", DISCOVERY],
-        stdout=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
         cwd=ROOT,
     )
-    progress = process.stderr.read(1)  # the first character of the progress bar
+    progress = until_progress(process)
     process.send_signal(signal.SIGINT)
     _, errors = process.communicate(timeout=20)
-    assert progress and process.returncode == 130
+    assert process.returncode == 130, progress + errors
     assert "goal cancelled" in errors
 
 
@@ -161,7 +174,7 @@ def test_losing_the_action_server_mid_goal_exits_3_then_a_restart_starts_afresh(
             cwd=ROOT,
             env=env,
         )
-        assert process.stderr.read(1)  # moving: the progress bar started
+        until_progress(process)
     finally:
         simulator.kill()
         simulator.wait()
@@ -183,6 +196,22 @@ def test_losing_the_action_server_mid_goal_exits_3_then_a_restart_starts_afresh(
     finally:
         status, output = restarted.stop()
     assert status == 0, output
+
+
+def test_feedback_silence_counts_from_the_first_feedback_or_the_timeout(monkeypatch):
+    now = [100.0]
+    monkeypatch.setattr(cli_commands.time, "monotonic", lambda: now[0])
+    watch = cli_commands.GoalWatch(first_within=6.0)
+    watch.accepted()
+    now[0] += 5.0  # the server may not know the feedback subscription yet
+    assert watch.silence() == ""
+    now[0] += 1.5
+    assert watch.silence() == "no feedback for 6.5 s (limit 6 s)"
+    watch.on_feedback(SimpleNamespace(feedback=SimpleNamespace(progress=0.5, active_joint=-1)))
+    now[0] += cli_commands.SILENCE_SEC
+    assert watch.silence() == ""
+    now[0] += 0.1
+    assert watch.silence().startswith("no feedback for 2.1 s")
 
 
 def test_move_to_a_pose_ends_at_the_target():

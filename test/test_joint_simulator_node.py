@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import subprocess
-import time
 
 import numpy as np
 import pytest
@@ -36,10 +35,14 @@ def simulator():
 
 @pytest.fixture(scope="module")
 def states(ros_client):
+    """(publisher's wall time in s, message) of each joint state: kept for seconds, so a
+    test process that takes them late on a loaded machine loses none."""
     received: list[tuple[float, JointState]] = []
-    ros_client.node.create_subscription(
-        JointState, "/joint_states", lambda m: received.append((time.monotonic(), m)), 100
-    )
+
+    def keep(message: JointState, info: dict) -> None:
+        received.append((info["source_timestamp"] * 1e-9, message))
+
+    ros_client.node.create_subscription(JointState, "/joint_states", keep, 2000)
     assert ros_client.spin_until(lambda: len(received) > 10, timeout=15)
     return received
 
@@ -58,9 +61,17 @@ def collect(ros_client, states, seconds: float) -> list[JointState]:
     return [m for _, m in states[start:]]
 
 
+def sent_over(states: list[tuple[float, JointState]], seconds: float) -> bool:
+    return bool(states) and states[-1][0] - states[0][0] >= seconds
+
+
 def test_publishes_at_the_configured_rate_holding_position(ros_client, states):
-    messages = collect(ros_client, states, 2.0)
-    assert len(messages) == pytest.approx(2.0 * RATE, rel=0.05)
+    start = len(states)
+    assert ros_client.spin_until(lambda: sent_over(states[start:], 2.0), timeout=10)
+    sent = np.array([t for t, _ in states[start:]])
+    messages = [m for _, m in states[start:]]
+    # counted by when the simulator sent them: the test process may take them late
+    assert np.count_nonzero(sent < sent[0] + 2.0) == pytest.approx(2.0 * RATE, rel=0.05)
     for msg in messages:
         assert list(msg.name) == list(JOINT_NAMES)
         assert np.isfinite(msg.position).all() and np.isfinite(msg.velocity).all()
