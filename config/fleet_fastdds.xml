@@ -13,11 +13,20 @@
   asked for again within 0.5 s.
   Only the fleet: a writer of large fragmented messages (a trajectory of thousands of
   points) relies on those heartbeats to have lost fragments sent again at once.
+
+  Fast DDS's sending threads (the fleet publishes asynchronously) run SCHED_BATCH (3, a
+  Linux policy; the same share of the CPU, no preemption on waking). Woken for each sample
+  while the writing thread still holds the writer's mutex, a sending thread retries at
+  once; woken on the writer's core, it preempted the writer and spun out its time slice:
+  0.05-0.07 CPU s per s for one arm, 0.10 for ten (now 0.01), 0.13-0.14 for 100 (0.09).
 -->
 <dds xmlns="http://www.eprosima.com">
   <profiles>
     <participant profile_name="scara_ros_participant" is_default_profile="true">
       <rtps>
+        <builtin_controllers_sender_thread>
+          <scheduling_policy>3</scheduling_policy>
+        </builtin_controllers_sender_thread>
         <builtin>
           <discovery_config>
             <leaseAnnouncement>

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
-from scara_ros.core.params import config_path
+from scara_ros.core.params import ConfigError, config_path
 
 # the last message kept for late subscribers (status topics)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -29,8 +29,20 @@ def use_scara_profile(name: str = PROFILE) -> None:
     the package's, as :func:`isolate_dds` exports to a run's processes, gives way. Must run
     before the process's first rclpy context."""
     chosen = os.environ.get(PROFILES_FILE_VAR)
-    if chosen is None or chosen in {str(config_path(each)) for each in (PROFILE, FLEET_PROFILE)}:
+    if chosen is None or _is_package_profile(chosen):
         os.environ[PROFILES_FILE_VAR] = str(config_path(name))
+
+
+def _is_package_profile(path: str) -> bool:
+    """Whether ``path`` holds one of the package's profiles, wherever it lies (a test run
+    from the source tree exports the tree's to installed entry points)."""
+    chosen = Path(path)
+    if chosen.name not in (PROFILE, FLEET_PROFILE):
+        return False
+    try:
+        return chosen.read_bytes() == config_path(chosen.name).read_bytes()
+    except (OSError, ConfigError):
+        return False
 
 
 def isolate_dds() -> int:

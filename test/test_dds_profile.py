@@ -43,11 +43,17 @@ def test_fast_dds_loads_the_shipped_profile_without_an_error(name: str) -> None:
 
 
 def test_the_fleet_profile_has_the_participant_of_the_entry_points() -> None:
+    """... but for the scheduling of its sending threads (it publishes asynchronously)."""
+
     def participant(name: str) -> bytes:
         element = ET.parse(config_path(name)).getroot().find(".//{*}participant")
+        rtps = element.find("{*}rtps")
+        for sender in rtps.findall("{*}builtin_controllers_sender_thread"):
+            rtps.remove(sender)
         return ET.canonicalize(ET.tostring(element), strip_text=True).encode()
 
     assert participant(FLEET_PROFILE) == participant(PROFILE)
+    assert "builtin_controllers_sender_thread" in config_path(FLEET_PROFILE).read_text()
 
 
 def test_a_misspelt_qos_element_is_reported(tmp_path: Path) -> None:
@@ -65,7 +71,14 @@ def test_the_fleet_profile_replaces_the_packages_own_but_not_the_users(
     monkeypatch.setenv(PROFILES_FILE_VAR, str(config_path(PROFILE)))  # as isolate_dds sets
     use_scara_profile(FLEET_PROFILE)
     assert os.environ[PROFILES_FILE_VAR] == str(config_path(FLEET_PROFILE))
-    own = str(tmp_path / "mine.xml")
-    monkeypatch.setenv(PROFILES_FILE_VAR, own)
+    elsewhere = tmp_path / PROFILE  # the package's, from another tree or install
+    elsewhere.write_bytes(config_path(PROFILE).read_bytes())
+    monkeypatch.setenv(PROFILES_FILE_VAR, str(elsewhere))
     use_scara_profile(FLEET_PROFILE)
-    assert os.environ[PROFILES_FILE_VAR] == own
+    assert os.environ[PROFILES_FILE_VAR] == str(config_path(FLEET_PROFILE))
+    for own in (tmp_path / "mine.xml", tmp_path / "own" / PROFILE):
+        own.parent.mkdir(exist_ok=True)
+        own.write_text(config_path(PROFILE).read_text().replace("500000000", "250000000"))
+        monkeypatch.setenv(PROFILES_FILE_VAR, str(own))
+        use_scara_profile(FLEET_PROFILE)
+        assert os.environ[PROFILES_FILE_VAR] == str(own)

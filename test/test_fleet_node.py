@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -139,6 +141,15 @@ def test_every_arm_has_the_trajectory_controller_and_a_status(arms):
         assert (
             status.level == DiagnosticStatus.OK and status.name == f"/{arm}/scara_joint_simulator"
         )
+
+
+def test_fast_dds_sends_from_batch_scheduled_threads(fleet, arms):
+    """config/fleet_fastdds.xml: a sending thread woken on the writer's core must not
+    preempt the writer (it would spin on the writer's mutex)."""
+    tasks = Path(f"/proc/{fleet.process.pid}/task")
+    senders = [t for t in tasks.iterdir() if (t / "comm").read_text().startswith("dds.asyn")]
+    assert senders
+    assert {os.sched_getscheduler(int(t.name)) for t in senders} == {os.SCHED_BATCH}
 
 
 @pytest.mark.parametrize(
