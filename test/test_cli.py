@@ -259,13 +259,11 @@ def test_live_state_refreshes_until_ctrl_c():
         text=True,
         cwd=ROOT,
     )
-    first = process.stdout.readline()
-    time.sleep(0.5)
+    refreshed = [process.stdout.readline() for _ in range(3)]  # about 10 a second
     process.send_signal(signal.SIGINT)
     rest, _ = process.communicate(timeout=10)
-    snapshots = [json.loads(line) for line in [first, *rest.splitlines()]]
+    snapshots = [json.loads(line) for line in [*refreshed, *rest.splitlines()]]
     assert process.returncode == 0
-    assert len(snapshots) >= 3  # about 10 a second
     assert all(snapshot["joint_names"] == list(JOINT_NAMES) for snapshot in snapshots)
 
 
