@@ -142,7 +142,9 @@ def test_without_a_running_node_it_fails_fast_with_exit_3(args, missing, timeout
 def test_move_joints_arrives_and_prints_the_final_position(mode, target):
     result = scara("move", "--joints", *map(str, target), "--mode", mode, "--timeout", DISCOVERY)
     assert result.returncode == 0, result.stderr
-    assert "final position" in result.stdout and "%" in result.stderr  # the progress bar
+    # no progress bar required: a loaded server matched the feedback subscription only
+    # after a short move (the Ctrl-C test's long move requires the bar)
+    assert "final position" in result.stdout
     np.testing.assert_allclose(printed_joints(result.stdout), target, atol=ARRIVED)
 
 
