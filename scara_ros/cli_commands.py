@@ -266,8 +266,7 @@ class GoalWatch:
     """
 
     def __init__(self, first_within: float) -> None:
-        self.first_within = first_within
-        self.heard = False
+        self.limit = max(first_within, SILENCE_SEC)  # s of silence allowed; SILENCE_SEC once heard
         self.last_heard = time.monotonic()
         self.last_drawn = 0.0
 
@@ -275,7 +274,7 @@ class GoalWatch:
         self.last_heard = time.monotonic()
 
     def on_feedback(self, message: Any) -> None:
-        self.heard = True
+        self.limit = SILENCE_SEC
         self.last_heard = time.monotonic()
         if self.last_heard - self.last_drawn >= REFRESH_SEC:
             self.last_drawn = self.last_heard
@@ -283,12 +282,10 @@ class GoalWatch:
 
     def silence(self) -> str:
         """Why the server counts as gone ('' while it does not): its feedback stopped."""
-        silent, limit = time.monotonic() - self.last_heard, SILENCE_SEC
-        if not self.heard:
-            limit = max(self.first_within, SILENCE_SEC)
-        if silent <= limit:
+        silent = time.monotonic() - self.last_heard
+        if silent <= self.limit:
             return ""
-        return f"no feedback for {silent:.1f} s (limit {limit:g} s)"
+        return f"no feedback for {silent:.1f} s (limit {self.limit:g} s)"
 
 
 def wait_for_result(

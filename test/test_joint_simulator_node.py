@@ -61,13 +61,14 @@ def collect(ros_client, states, seconds: float) -> list[JointState]:
     return [m for _, m in states[start:]]
 
 
-def sent_over(states: list[tuple[float, JointState]], seconds: float) -> bool:
-    return bool(states) and states[-1][0] - states[0][0] >= seconds
+def sent_over(states: list[tuple[float, JointState]], start: int, seconds: float) -> bool:
+    """Whether the states from index ``start`` on were sent over ``seconds`` s."""
+    return len(states) > start and states[-1][0] - states[start][0] >= seconds
 
 
 def test_publishes_at_the_configured_rate_holding_position(ros_client, states):
     start = len(states)
-    assert ros_client.spin_until(lambda: sent_over(states[start:], 2.0), timeout=10)
+    assert ros_client.spin_until(lambda: sent_over(states, start, 2.0), timeout=10)
     sent = np.array([t for t, _ in states[start:]])
     messages = [m for _, m in states[start:]]
     # counted by when the simulator sent them: the test process may take them late
