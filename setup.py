@@ -14,7 +14,7 @@ setup(
         (f"share/{PACKAGE}/config", [*glob("config/*.yaml"), *glob("config/*.xml")]),
         (f"share/{PACKAGE}/urdf", glob("urdf/*.urdf")),
     ],
-    package_data={"scara_ros.panel": ["static/*"]},
+    package_data={"scara_ros.panel": ["static/*", "static/vendor/*"]},
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="scara_ros maintainers",

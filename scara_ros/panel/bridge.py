@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from action_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import TwistStamped
 from rclpy.action import ActionClient
@@ -28,18 +29,38 @@ from scara_ros.dds import LATCHED
 
 ANSWER_SEC = 3.0  # s a request may wait for its node
 STALE_SEC = 1.0  # s without /joint_states after which the simulator counts as missing
+ENDED = {
+    GoalStatus.STATUS_SUCCEEDED: "succeeded",
+    GoalStatus.STATUS_CANCELED: "canceled",
+    GoalStatus.STATUS_ABORTED: "aborted",
+}
 
 
 @dataclass
 class GoalState:
-    """The panel's running goal: its feedback as it comes, then its result."""
+    """The panel's running goal: its feedback as it comes, then its result.
+
+    Written by the ROS thread (feedback, result) and the web side (a cancel request), each
+    field by one of them only; :attr:`state` is derived from them.
+    """
 
     mode: str
     active_joint: int = -1
-    progress: float = 0.0
-    done: bool = False
-    message: str = ""
+    progress: float = 0.0  # 0 to 1: the last feedback's, 1 once succeeded
+    executing: bool = False  # feedback came
+    canceling: bool = False  # the panel asked for a cancel
+    ended: str = ""  # succeeded, canceled or aborted, as the result says
+    message: str = ""  # the result's
     handle: object = field(default=None, repr=False)
+
+    @property
+    def state(self) -> str:
+        """accepted, executing, canceling, then succeeded, canceled or aborted."""
+        if self.ended:
+            return self.ended
+        if self.canceling:
+            return "canceling"
+        return "executing" if self.executing else "accepted"
 
 
 class ArmBridge:
@@ -144,8 +165,9 @@ class ArmBridge:
     def cancel(self) -> bool:
         """Cancel the panel's running goal (the arm brakes to rest); whether there was one."""
         goal = self.goal
-        if goal is None or goal.done or goal.handle is None:
+        if goal is None or goal.ended or goal.handle is None:
             return False
+        goal.canceling = True
         goal.handle.cancel_goal_async()
         return True
 
@@ -192,10 +214,16 @@ def _settle(result: asyncio.Future, finished: Future) -> None:
 
 
 def _feedback(state: GoalState, message) -> None:
+    if state.ended:
+        return  # feedback late behind the result
     state.active_joint = message.feedback.active_joint
     state.progress = message.feedback.progress
+    state.executing = True
 
 
 def _finished(state: GoalState, done: Future) -> None:
-    result = done.result().result
-    state.done, state.message = True, result.message
+    response = done.result()
+    state.message = response.result.message
+    if response.status == GoalStatus.STATUS_SUCCEEDED:
+        state.progress = 1.0
+    state.ended = ENDED.get(response.status, "aborted")

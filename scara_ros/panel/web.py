@@ -26,6 +26,12 @@ from scara_ros.panel.bridge import ArmBridge
 
 STATE_PERIOD_SEC = 1.0 / 30.0  # the page redraws with every state
 STATIC = files("scara_ros.panel") / "static"
+FILES = {  # URL path: (file under static/, content type)
+    "/": ("index.html", "text/html"),
+    "/panel.js": ("panel.js", "application/javascript"),
+    "/vendor/uPlot.iife.min.js": ("vendor/uPlot.iife.min.js", "application/javascript"),
+    "/vendor/uPlot.min.css": ("vendor/uPlot.min.css", "text/css"),
+}
 
 
 class RefusedError(ValueError):
@@ -36,8 +42,8 @@ def make_app(bridge: ArmBridge, model: ScaraModel) -> web.Application:
     app = web.Application()
     app["bridge"], app["model"], app["sockets"] = bridge, model, set()
     app.on_shutdown.append(close_sockets)
-    app.router.add_get("/", page)
-    app.router.add_get("/panel.js", script)
+    for path in FILES:
+        app.router.add_get(path, static_file)
     app.router.add_get("/ws", stream)
     return app
 
@@ -48,13 +54,10 @@ async def close_sockets(app: web.Application) -> None:
         await socket.close(code=WSCloseCode.GOING_AWAY, message=b"the panel is stopping")
 
 
-async def page(request: web.Request) -> web.Response:
-    return web.Response(text=(STATIC / "index.html").read_text(), content_type="text/html")
-
-
-async def script(request: web.Request) -> web.Response:
-    text = (STATIC / "panel.js").read_text()
-    return web.Response(text=text, content_type="application/javascript")
+async def static_file(request: web.Request) -> web.Response:
+    """The page, its script and the vendored plotting library (shipped in the package)."""
+    name, content_type = FILES[request.path]
+    return web.Response(text=(STATIC / name).read_text(), content_type=content_type)
 
 
 async def stream(request: web.Request) -> web.WebSocketResponse:
@@ -90,6 +93,7 @@ def model_data(model: ScaraModel) -> dict[str, Any]:
         "lower": model.lower.tolist(),
         "upper": model.upper.tolist(),
         "reach": [model.reach_min, model.reach_max],
+        "singular_below": model.manipulability_threshold,
         "d1": model.d1,
         "modes": list(MODES),
         "methods": list(IK_METHODS),
@@ -124,9 +128,9 @@ def state_data(bridge: ArmBridge, model: ScaraModel) -> dict[str, Any]:
     if goal is not None:
         data["goal"] = {
             "mode": goal.mode,
+            "state": goal.state,
             "active_joint": goal.active_joint,
             "progress": goal.progress,
-            "done": goal.done,
             "message": goal.message,
         }
     return data

@@ -4,11 +4,14 @@
 
 const COLORS = ["#d33", "#393", "#33c", "#c80"];
 const HISTORY_SEC = 10.0;
+const AT_REST = 1e-3;  // rad/s or m/s: below it on every joint the arm counts as at rest
+const DESCRIBE_SEC = 0.5;  // s between updates of the plots' text alternatives
 const panel = (window.panel = {
-  model: null, state: null, history: [], trail: [], frames: 0, messages: [], socket: null,
+  model: null, state: null, history: [], trail: [], frames: 0, draws: 0, messages: [],
+  socket: null, plots: null,
   latencies: [],  // s from a joint state's stamp to the frame that drew it (same clock)
 });
-let drawnStamp = null;
+let drawnState = null, describedAt = 0;
 
 function connect() {
   const socket = new WebSocket(`ws://${location.host}/ws`);
@@ -22,13 +25,29 @@ function connect() {
 
 function receive(data) {
   panel.messages.push(data.type);
-  if (data.type === "model") panel.model = data;
+  if (data.type === "model") onModel(data);
   else if (data.type === "state") onState(data);
   else if (data.type === "ik") showIK(data);
   else if (data.type === "fk") text("fk", `x ${f(data.position[0])} y ${f(data.position[1])}` +
     ` z ${f(data.position[2])} m, yaw ${f(data.yaw)} rad`);
-  else if (data.type === "refused") say(data.message, true);
-  else if (data.type === "move") say("moving", false);
+  else if (data.type === "refused") refused(data.op, data.message);
+}
+
+function onModel(model) {
+  panel.model = model;
+  if (!panel.plots) panel.plots = makePlots(model);
+  drawTop();
+}
+
+// A refusal goes under what was asked: IK and FK under their boxes, a move or jog under the
+// move buttons, stamped with the time so that a repeated one reads as new.
+function refused(op, message) {
+  if (op === "ik" || op === "fk") {
+    show(op, [message], [true]);
+    return;
+  }
+  const time = new Date().toLocaleTimeString("en-GB");
+  text("message", `${time} ${op || "command"} refused: ${message}`);
 }
 
 function onState(state) {
@@ -36,7 +55,8 @@ function onState(state) {
   const now = performance.now() / 1000;
   if (state.q) {
     panel.history.push({
-      t: now, q: state.q, qd: state.qd, w: [state.manipulability || 0], singular: state.singular,
+      t: now, q: state.q, qd: state.qd, w: state.manipulability ?? null,
+      singular: state.singular,
     });
     panel.trail.push(state.tool);
     if (panel.trail.length > 600) panel.trail.shift();
@@ -46,19 +66,42 @@ function onState(state) {
   text("status", status ? `simulator: ${status.message}, real-time factor ` +
     `${status.real_time_factor}` : "simulator: no status yet");
   text("missing", state.missing.length ? `missing: ${state.missing.join(", ")}` : "");
-  const goal = state.goal;
-  text("progress", goal ? `${goal.mode} ${Math.round(100 * goal.progress)} %` +
-    (goal.mode === "sequential" && goal.active_joint > 0 ? `, joint ${goal.active_joint}` : "") +
-    (goal.done ? `: ${goal.message}` : "") : "");
+  text("progress", state.goal ? goalText(state.goal, state) : "");
   readout(state);
 }
 
-function f(value) { return Number(value).toFixed(4); }
+// The move line, from the goal's state as the server has it now and the arm's last state.
+function goalText(goal, state) {
+  const done = `${Math.floor(100 * goal.progress)} %`;
+  const move = `${goal.mode} move`;
+  const joint = goal.mode === "sequential" && goal.active_joint > 0
+    ? `, joint ${goal.active_joint}` : "";
+  switch (goal.state) {
+    case "accepted": return `${move} accepted, starting`;
+    case "executing": return `${move}: moving, ${done}${joint}`;
+    case "canceling": return `${move}: stopping at ${done}`;
+    case "succeeded": return `${move}: 100 %, ${goal.message}`;
+    case "canceled": return `${move} canceled at ${done}` + (atRest(state) ? ": the arm is at rest" : "");
+    default: return `${move} aborted at ${done}: ${goal.message}`;
+  }
+}
+
+function atRest(state) { return !!state.qd && state.qd.every((v) => Math.abs(v) < AT_REST); }
+
+// Four decimals, never "-0.0000".
+function f(value) {
+  const shown = Number(value).toFixed(4);
+  return Number(shown) === 0 ? shown.replace("-", "") : shown;
+}
 function text(id, value) { document.getElementById(id).textContent = value; }
-function say(message, refused) {
-  const box = document.getElementById("message");
-  box.textContent = message;
-  box.className = refused ? "refused" : "";
+function show(id, lines, refusals) {
+  const box = document.getElementById(id);
+  box.replaceChildren(...lines.map((line, i) => {
+    const div = document.createElement("div");
+    div.textContent = line;
+    if (refusals[i]) div.className = "refused";
+    return div;
+  }));
 }
 
 function readout(state) {
@@ -74,13 +117,13 @@ function readout(state) {
 }
 
 function showIK(data) {
-  const lines = data.solutions.map((s) => s.success
-    ? `${s.elbow}: ${s.q.map(f).join(", ")}` : `${s.elbow}: ${s.message}`);
-  document.getElementById("ik").innerHTML = lines.map((l) => `<div>${l}</div>`).join("");
-  if (!data.solutions.some((s) => s.success)) say(data.solutions[0].message, true);
+  show("ik", data.solutions.map((s) => `${s.elbow}: ` +
+    (s.success ? s.q.map(f).join(", ") : s.message)), data.solutions.map((s) => !s.success));
 }
 
 // --- drawing -----------------------------------------------------------------------------
+
+const GRID_M = 0.5;  // m between the views' grid lines
 
 function view(canvas, range, xmin, ymin) {
   const scale = canvas.width / range;
@@ -95,12 +138,32 @@ function line(context, to, points, color, width) {
   context.stroke();
 }
 
+// A grid every GRID_M over [xmin, xmin + range] x [ymin, ymin + range], labelled in metres.
+function grid(canvas, context, to, range, xmin, ymin) {
+  context.font = "11px sans-serif";
+  context.fillStyle = "#778";
+  const ticks = (low) => {
+    const values = [];
+    for (let v = Math.ceil(low / GRID_M) * GRID_M; v <= low + range; v += GRID_M) values.push(v);
+    return values;
+  };
+  ticks(xmin).forEach((x) => {
+    line(context, to, [[x, ymin], [x, ymin + range]], "#eef", 1);
+    context.fillText(`${x.toFixed(1)}`, to([x, ymin])[0] + 2, canvas.height - 3);
+  });
+  ticks(ymin).forEach((y) => {
+    line(context, to, [[xmin, y], [xmin + range, y]], "#eef", 1);
+    context.fillText(`${y.toFixed(1)}`, 2, to([xmin, y])[1] - 2);
+  });
+}
+
 function drawTop() {
   const canvas = document.getElementById("top"), context = canvas.getContext("2d");
   context.clearRect(0, 0, canvas.width, canvas.height);
   const model = panel.model, state = panel.state;
   if (!model) return;
   const reach = model.reach[1] * 1.1, to = view(canvas, 2 * reach, -reach, -reach);
+  grid(canvas, context, to, 2 * reach, -reach, -reach);
   const [center] = [to([0, 0])], scale = canvas.width / (2 * reach);
   context.fillStyle = "rgba(80, 140, 220, 0.08)";
   context.beginPath();
@@ -126,7 +189,8 @@ function drawSide() {
   context.clearRect(0, 0, canvas.width, canvas.height);
   const model = panel.model, state = panel.state;
   if (!model || !state || !state.points) return;
-  const reach = model.reach[1] * 1.1, to = view(canvas, reach * 1.2, -0.1, -0.05);
+  const range = model.reach[1] * 1.1 * 1.2, to = view(canvas, range, -0.1, -0.05);
+  grid(canvas, context, to, range, -0.1, -0.05);
   const radial = (p) => [Math.hypot(p[0], p[1]), p[2]];
   const p = state.points.map(radial);
   const travel = [[p[3][0], model.d1], [p[3][0], model.d1 - (model.upper[2] + 0.1)]];
@@ -136,56 +200,116 @@ function drawSide() {
   line(context, to, [p[3], p[4]], "#333", 4);
 }
 
-function plot(id, key) {
-  const canvas = document.getElementById(id), context = canvas.getContext("2d");
-  context.clearRect(0, 0, canvas.width, canvas.height);
-  const history = panel.history;
-  if (history.length < 2) return;
-  const now = history[history.length - 1].t;
-  const values = history.flatMap((h) => h[key]);
-  const top = Math.max(1e-3, ...values.map(Math.abs));
-  for (let j = 0; j < 4; j++) {
-    context.strokeStyle = COLORS[j];
-    context.beginPath();
-    history.forEach((h, i) => {
-      const u = canvas.width * (1 - (now - h.t) / HISTORY_SEC);
-      const v = canvas.height / 2 * (1 - h[key][j] / top);
-      i ? context.lineTo(u, v) : context.moveTo(u, v);
-    });
-    context.stroke();
-  }
+// --- plots (uPlot, vendored) ---------------------------------------------------------------
+
+const PLOT_SIZE = { width: 420, height: 170 };
+
+// A y range with room above and below the data (peaks never on the frame), at least +-floor.
+function padded(floor, symmetric) {
+  return (u, min, max) => {
+    if (min === null || max === null) return [-floor, floor];
+    if (symmetric) {
+      const top = 1.15 * Math.max(Math.abs(min), Math.abs(max), floor);
+      return [-top, top];
+    }
+    const pad = Math.max(0.12 * (max - min), floor);
+    return [min - pad, max + pad];
+  };
 }
 
-function plotManipulability() {
-  const canvas = document.getElementById("manipulability"), context = canvas.getContext("2d");
-  context.clearRect(0, 0, canvas.width, canvas.height);
-  const history = panel.history;
-  if (history.length < 2) return;
-  const now = history[history.length - 1].t;
-  const top = Math.max(1e-3, ...history.map((h) => h.w[0]));
-  history.slice(1).forEach((h, i) => {
-    const before = history[i];
-    context.strokeStyle = h.singular ? "#d00" : "#333";
-    context.beginPath();
-    context.moveTo(canvas.width * (1 - (now - before.t) / HISTORY_SEC),
-      canvas.height * (1 - before.w[0] / top));
-    context.lineTo(canvas.width * (1 - (now - h.t) / HISTORY_SEC), canvas.height * (1 - h.w[0] / top));
-    context.stroke();
-  });
+// A time plot of the joints: angular joints on the left axis, the prismatic one on the right.
+function jointPlot(id, model, units, symmetric) {
+  const angular = units[0], linear = units[2];
+  const series = model.joints.map((name, j) => ({
+    label: `${name} (${units[j]})`, stroke: COLORS[j], width: 1.5,
+    scale: model.units[j] === "m" ? linear : angular, value: (u, v) => v === null ? "" : f(v),
+  }));
+  return timePlot(id, series, {
+    [angular]: { range: padded(0.05, symmetric) }, [linear]: { range: padded(0.005, symmetric) },
+  }, [
+    { scale: angular, label: angular, size: 50 },
+    { scale: linear, label: linear, side: 1, grid: { show: false }, size: 50 },
+  ]);
 }
 
+function timePlot(id, series, scales, axes) {
+  const element = document.getElementById(id);
+  const plot = new uPlot({
+    ...PLOT_SIZE,
+    legend: { live: false },
+    cursor: { show: false },
+    scales: { x: { time: false, range: [-HISTORY_SEC, 0] }, ...scales },
+    series: [{ label: "t (s)" }, ...series],
+    axes: [{ label: "time (s, 0 = now)", size: 40 }, ...axes],
+  }, [[], ...series.map(() => [])], element);
+  plot.ctx.canvas.setAttribute("role", "img");
+  plot.ctx.canvas.setAttribute("aria-label", `${element.parentElement.firstChild.textContent}` +
+    `: ${series.map((s) => s.label).join(", ")}`);
+  plot.ctx.canvas.setAttribute("aria-describedby", `${id}-text`);
+  return plot;
+}
+
+function makePlots(model) {
+  const rates = model.units.map((unit) => `${unit}/s`);
+  const threshold = model.singular_below;
+  return {
+    positions: jointPlot("positions", model, model.units, false),
+    velocities: jointPlot("velocities", model, rates, true),
+    manipulability: timePlot("manipulability", [
+      { label: "manipulability (m²)", stroke: "#333", width: 1.5, scale: "w" },
+      { label: "singular", stroke: "#d00", width: 3, scale: "w" },
+      { label: `threshold ${threshold} m²`, stroke: "#999", dash: [4, 4], scale: "w" },
+    ], {
+      w: { range: (u, min, max) => [0, 1.2 * Math.max(max || 0, 2 * threshold)] },
+    }, [{ scale: "w", label: "m²", size: 50 }]),
+  };
+}
+
+function updatePlots() {
+  const plots = panel.plots, history = panel.history;
+  if (!plots || history.length < 2) return;
+  const now = history[history.length - 1].t, t = history.map((h) => h.t - now);
+  const joints = (key) => [t, ...[0, 1, 2, 3].map((j) => history.map((h) => h[key][j]))];
+  plots.positions.setData(joints("q"));
+  plots.velocities.setData(joints("qd"));
+  // the singular trace holds the samples that are singular or next to one (so it joins up)
+  const singular = history.map((h, i) => h.singular || (history[i - 1] || {}).singular ||
+    (history[i + 1] || {}).singular ? h.w : null);
+  plots.manipulability.setData([t, history.map((h) => h.w), singular,
+    history.map(() => panel.model.singular_below)]);
+}
+
+// The text alternatives of the views and plots: the values drawn last.
+function describe(state) {
+  if (!state.q || !panel.model) return;
+  const units = panel.model.units;
+  const values = (v, suffix) => panel.model.joints.map((name, j) =>
+    `${name} ${f(v[j])} ${units[j]}${suffix}`).join(", ");
+  const tool = `tool at x ${f(state.tool[0])}, y ${f(state.tool[1])}, z ${f(state.tool[2])} m`;
+  text("top-text", `${tool}, yaw ${f(state.yaw)} rad`);
+  text("side-text", `${tool}; ${values(state.q, "")}`);
+  text("positions-text", `now: ${values(state.q, "")}`);
+  text("velocities-text", `now: ${values(state.qd, "/s")}`);
+  text("manipulability-text", state.manipulability === undefined ? "no Jacobian yet" :
+    `now: ${f(state.manipulability)} m², ${state.singular ? "singular" : "regular"}`);
+}
+
+// Every animation frame; draws when a new state came (the server streams them at 30 Hz).
 function frame() {
   const state = panel.state;
-  if (state && state.stamp && state.stamp !== drawnStamp) {
-    drawnStamp = state.stamp;
-    panel.latencies.push(Date.now() / 1000 - state.stamp);
-    if (panel.latencies.length > 5000) panel.latencies.shift();
+  if (state && state !== drawnState) {
+    drawnState = state;
+    if (state.stamp) {
+      panel.latencies.push(Date.now() / 1000 - state.stamp);
+      if (panel.latencies.length > 5000) panel.latencies.shift();
+    }
+    drawTop();
+    drawSide();
+    updatePlots();
+    const now = performance.now() / 1000;
+    if (now - describedAt > DESCRIBE_SEC) { describe(state); describedAt = now; }
+    panel.draws += 1;
   }
-  drawTop();
-  drawSide();
-  plot("positions", "q");
-  plot("velocities", "qd");
-  plotManipulability();
   panel.frames += 1;
   requestAnimationFrame(frame);
 }
@@ -205,7 +329,7 @@ function jointsEntered() {
   return { q1: value("q1"), q2: value("q2"), q3: value("q3"), q4: value("q4") };
 }
 function moveCommand(mode) {
-  say("", false);
+  text("message", "");
   send({ op: "move", mode, target: value("target"), scaling: value("scaling"),
     elbow: value("elbow"), ...pose(), ...jointsEntered() });
 }
@@ -232,6 +356,11 @@ document.getElementById("solve-fk").onclick = () => send({ op: "fk", ...jointsEn
 document.getElementById("simultaneous").onclick = () => moveCommand("simultaneous");
 document.getElementById("sequential").onclick = () => moveCommand("sequential");
 document.getElementById("stop").onclick = () => send({ op: "stop" });
+// what was solved for other boxes no longer holds once they change
+["x", "y", "z", "yaw", "method"].forEach((id) =>
+  document.getElementById(id).addEventListener("input", () => text("ik", "")));
+["q1", "q2", "q3", "q4"].forEach((id) =>
+  document.getElementById(id).addEventListener("input", () => text("fk", "")));
 jogButtons("jog-cartesian", "cartesian", ["x", "y", "z", "yaw"], [0.05, 0.05, 0.02, 0.2]);
 jogButtons("jog-joint", "joint", ["q1", "q2", "q3", "q4"], [0.2, 0.2, 0.02, 0.5]);
 connect();
