@@ -5,10 +5,17 @@ and sends sequential moves back and forth for WINDOW_SEC. Printed: the latency f
 ``/joint_states`` message's stamp to the frame that drew it (p50, p99; the page measures it
 on the machine's one clock), the frames per second, and the panel process's CPU share over
 the window, next to the simulator's in the same run.
+
+``--against DIR`` also measures the panel of another source tree (e.g. ``git archive`` of an
+older commit's ``scara_ros`` and ``config`` into DIR), run as ``python -m scara_ros.nodes.panel``
+with DIR first on the path, alternating with this one in the same run on the same nodes, and
+prints each figure's ratio (this panel / DIR's): the machine is shared, so only ratios compare.
 """
 
 from __future__ import annotations
 
+import argparse
+import os
 import shutil
 import signal
 import socket
@@ -25,6 +32,7 @@ from scara_ros.processes import NODES, PANEL, start_nodes
 
 WINDOW_SEC = 10.0
 POSES = ((0.6, 0.3, 0.6), (0.2, -0.7, 0.5))
+ROUNDS = 2  # windows per panel when comparing two, alternating
 
 
 def free_port() -> int:
@@ -34,24 +42,63 @@ def free_port() -> int:
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--against", metavar="DIR", help="a source tree whose panel to compare")
+    against = parser.parse_args().against
     chromium = shutil.which("chromium")
     if chromium is None:
         sys.exit("no Chromium (apt-get install chromium)")
     isolate_dds()
-    port = free_port()
-    nodes = start_nodes(["--ros-args", "-p", f"port:={port}"], (*NODES, PANEL))
+    nodes = start_nodes((), NODES)
+    panels = {"this": None} if against is None else {"this": None, against: against}
+    figures = {name: [] for name in panels}
     try:
         with sync_playwright() as playwright:
             browser = playwright.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
-            page = browser.new_page(viewport={"width": 1400, "height": 1000})
-            measure(page, port, nodes)
+            for _ in range(1 if against is None else ROUNDS):
+                for name, source in panels.items():
+                    figures[name].append(measure_panel(browser, source, nodes))
             browser.close()
     finally:
         for process in nodes.values():
             stop(process)
+    if against is not None:
+        mean = {name: np.mean(rounds, axis=0) for name, rounds in figures.items()}
+        ratios = mean["this"] / mean[against]
+        print(
+            "this panel / "
+            + against
+            + ": "
+            + ", ".join(
+                f"{label} {ratio:.2f}" for label, ratio in zip(FIGURES, ratios, strict=True)
+            )
+        )
 
 
-def measure(page, port: int, nodes: dict[str, subprocess.Popen]) -> None:
+FIGURES = ("latency p50", "latency p99", "frames/s", "panel CPU")
+
+
+def measure_panel(browser, source: str | None, nodes: dict[str, subprocess.Popen]) -> list:
+    """One window on a panel started for it (installed, or ``source``'s); its FIGURES."""
+    port = free_port()
+    args = ["--ros-args", "-p", f"port:={port}"]
+    if source is None:
+        panel = start_nodes(args, (PANEL,))[PANEL]
+    else:
+        env = os.environ | {
+            "PYTHONPATH": os.pathsep.join([source, os.environ.get("PYTHONPATH", "")])
+        }
+        panel = subprocess.Popen([sys.executable, "-m", "scara_ros.nodes.panel", *args], env=env)
+    print(f"panel of {source or 'this tree (installed)'}:", flush=True)
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    try:
+        return measure(page, port, {**nodes, PANEL: panel})
+    finally:
+        page.close()
+        stop(panel)
+
+
+def measure(page, port: int, nodes: dict[str, subprocess.Popen]) -> list[float]:
     deadline = time.monotonic() + 30.0
     while True:
         try:
@@ -80,9 +127,10 @@ def measure(page, port: int, nodes: dict[str, subprocess.Popen]) -> None:
     p50, p99 = np.percentile(latencies, [50, 99])
     print(f"joint state -> drawn: p50 {p50:.1f} ms, p99 {p99:.1f} ms over {len(latencies)} states")
     print(f"frames per second while moving: {frames:.1f} ({move} sequential moves)")
-    for name, pid in processes.items():
-        share = (cpu_seconds(pid) - cpu0[name]) / elapsed
+    shares = {name: (cpu_seconds(pid) - cpu0[name]) / elapsed for name, pid in processes.items()}
+    for name, share in shares.items():
         print(f"{name}: {share:.3f} CPU s per s")
+    return [p50, p99, frames, shares[PANEL]]
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ The three nodes and the panel run as processes; the test reads the page's own st
 
 from __future__ import annotations
 
+import re
 import shutil
 import socket
 import time
@@ -216,3 +217,225 @@ def test_scara_panel_prints_its_address_and_stops_on_sigint():
         time.sleep(0.1)
     status, output = command.stop()
     assert status == 0, output
+
+
+# --- what the page says matches what is so (issue 19, item 5) ------------------------------
+
+RECORD = """id => {
+  const element = document.getElementById(id), seen = [];
+  (window.seen = window.seen || {})[id] = seen;
+  new MutationObserver(() => seen.push(element.textContent))
+    .observe(element, { childList: true, characterData: true, subtree: true });
+}"""
+PERCENT = re.compile(r"(\d+) %")
+
+
+def record(page, element_id: str) -> None:
+    """Keep every text the element ``element_id`` shows from now on (see :func:`recorded`)."""
+    page.evaluate(RECORD, element_id)
+
+
+def recorded(page, element_id: str) -> list[str]:
+    """The texts shown since :func:`record`, each once per change."""
+    texts = page.evaluate(f"window.seen[{element_id!r}]")
+    return [text for k, text in enumerate(texts) if k == 0 or texts[k - 1] != text]
+
+
+def this_move(lines: list[str]) -> list[str]:
+    """The move lines from the first of the move just sent (before it: the previous one's)."""
+    start = next(k for k, line in enumerate(lines) if "accepted" in line or "moving" in line)
+    return lines[start:]
+
+
+def percentages(lines: list[str]) -> list[int]:
+    return [int(match[1]) for line in lines if (match := PERCENT.search(line))]
+
+
+def move_to_the_end(page, mode: str) -> None:
+    """Click the ``mode`` move button; return once the page says this move has ended."""
+    record(page, "progress")
+    page.click(f"#{mode}")
+    page.wait_for_function(
+        """() => {
+          const seen = window.seen.progress, start = seen.findIndex((t) => t.includes("moving"));
+          return start >= 0 && seen.slice(start).some((t) => t.includes("reached"));
+        }""",
+        timeout=15000,
+    )
+
+
+def at_rest(arm, samples: int = 10) -> bool:
+    """Whether the last ``samples`` joint states seen over DDS have every joint still."""
+    velocities = arm.velocities()
+    return len(velocities) >= samples and np.abs(velocities[-samples:]).max() < 1e-3
+
+
+def test_a_stopped_move_reads_canceled_at_its_percentage_once_the_arm_is_at_rest(page, arm):
+    page.select_option("#target", "joints")
+    for k, value in enumerate((2.0, 0.5, 0.0, 0.0), start=1):
+        page.fill(f"#q{k}", str(value))
+    page.fill("#scaling", "0.3")
+    record(page, "progress")
+    page.click("#simultaneous")
+    time.sleep(1.0)
+    page.click("#stop")
+    arm.states.clear()
+    assert arm.ros.spin_until(lambda: at_rest(arm), 5.0), "the arm did not come to rest"
+    arm.wait(0.3)
+    page.fill("#scaling", "1.0")
+    final = page.inner_text("#progress")
+    canceled = re.fullmatch(r"simultaneous move canceled at (\d+) %: the arm is at rest", final)
+    assert canceled and 0 < int(canceled[1]) < 100, final
+    lines = this_move(recorded(page, "progress"))
+    first_canceled = next(k for k, line in enumerate(lines) if "canceled" in line)
+    assert all(line == final for line in lines[first_canceled:]), lines  # never moving again
+    assert any(re.search(r"moving, \d+ %", line) for line in lines[:first_canceled]), lines
+    assert any(line.startswith("simultaneous move: stopping at") for line in lines), lines
+    assert percentages(lines) == sorted(percentages(lines)), lines
+    assert "moving" not in page.inner_text("#message")
+
+
+def test_a_finished_move_reads_100_percent_and_never_a_stale_one(page, arm):
+    page.select_option("#target", "joints")
+    for k, value in enumerate((0.4, 1.0, 0.12, -0.4), start=1):
+        page.fill(f"#q{k}", str(value))
+    move_to_the_end(page, "simultaneous")
+    arm.wait(0.3)
+    np.testing.assert_allclose(arm.positions()[-1], [0.4, 1.0, 0.12, -0.4], atol=2e-3)
+    lines = this_move(recorded(page, "progress"))
+    assert lines[-1] == "simultaneous move: 100 %, reached the target", lines
+    assert all(line.startswith("simultaneous move: 100 %") for line in lines if "reached" in line)
+    moving = [line for line in lines if "moving" in line]
+    assert moving and max(percentages(moving)) < 100, lines
+    assert percentages(lines) == sorted(percentages(lines)), lines
+
+
+def test_an_ik_refusal_stays_under_the_ik_boxes_until_they_change(page, arm):
+    record(page, "message")
+    enter_pose(page, 2.0, 0.3, 0.6, 0.0)
+    page.click("#solve-ik")
+    page.wait_for_function("document.getElementById('ik').textContent.includes('beyond')")
+    assert "target 2.022 m from the joint-1 axis" in page.inner_text("#ik")
+    time.sleep(0.2)
+    assert recorded(page, "message") == []  # not written into the move line too
+    page.fill("#x", "0.6")
+    assert page.inner_text("#ik") == ""  # the old refusal goes with the box that changed
+    enter_pose(page, 2.0, 0.3, 0.6, 0.0)
+    page.select_option("#target", "pose")
+    for count in (1, 2):  # the same refusal twice: each shows anew under the buttons
+        page.click("#simultaneous")
+        page.wait_for_function(
+            "n => window.seen.message.filter((t) => t.includes('beyond')).length >= n", arg=count
+        )
+    lines = recorded(page, "message")
+    assert [line for line in lines if line] == [lines[-1]] * 2 or len(lines) >= 3, lines
+    assert re.fullmatch(r"\d\d:\d\d:\d\d move refused: target 2\.022 m .* beyond .*", lines[-1])
+    assert page.inner_text("#ik") == ""  # a move's refusal is the move's only
+
+
+def control_box_layout(page) -> dict[str, dict]:
+    return page.evaluate(
+        """() => Object.fromEntries(["controls", "top", "side"].map((id) => {
+          const box = document.getElementById(id).closest(".box").getBoundingClientRect();
+          return [id, { x: box.x, y: box.y, width: box.width }];
+        }))"""
+    )
+
+
+@pytest.mark.parametrize("width", (1200, 1400, 1600))
+def test_a_long_refusal_does_not_move_the_control_box(page, arm, width):
+    page.set_viewport_size({"width": width, "height": 1000})
+    try:
+        page.reload()  # no refusal shown yet
+        page.wait_for_function("window.panel.state && window.panel.state.q", timeout=15000)
+        before = control_box_layout(page)
+        enter_pose(page, 2.0, 0.3, 0.6, 0.0)
+        page.click("#solve-ik")
+        page.select_option("#target", "pose")
+        page.click("#simultaneous")
+        page.wait_for_function("document.getElementById('message').textContent.includes('beyond')")
+        page.wait_for_function("document.getElementById('ik').textContent.includes('left')")
+        assert control_box_layout(page) == before
+        if width >= 1400:  # room for the box beside the views: it stays there
+            assert before["controls"]["y"] == before["top"]["y"], before
+    finally:
+        page.set_viewport_size({"width": 1400, "height": 1000})
+
+
+PLOTS = """() => Object.entries(window.panel.plots).map(([name, plot]) => ({
+  name,
+  axes: plot.axes.map((axis) => axis.label),
+  legend: [...plot.root.querySelectorAll(".u-legend .u-series")].map((row) => ({
+    label: row.textContent.trim(),
+    marker: getComputedStyle(row.querySelector(".u-marker")).borderColor,
+  })),
+  series: plot.series.slice(1).map((series, k) => {
+    const values = plot.data[k + 1].filter((v) => v !== null);
+    const scale = plot.scales[series.scale];
+    return { label: series.label, stroke: series._stroke || series.stroke(plot, k + 1),
+             low: Math.min(...values), high: Math.max(...values), min: scale.min, max: scale.max };
+  }),
+}))"""
+
+
+def test_the_plots_have_labelled_axes_a_legend_and_room_around_the_traces(page, arm):
+    page.select_option("#target", "joints")
+    for k, value in enumerate((-0.5, 1.5, 0.05, 1.0), start=1):
+        page.fill(f"#q{k}", str(value))
+    move_to_the_end(page, "simultaneous")
+    plots = {plot["name"]: plot for plot in page.evaluate(PLOTS)}
+    assert plots["positions"]["axes"] == ["time (s, 0 = now)", "rad", "m"]
+    assert plots["velocities"]["axes"] == ["time (s, 0 = now)", "rad/s", "m/s"]
+    assert plots["manipulability"]["axes"] == ["time (s, 0 = now)", "m²"]
+    joints = [f"joint{k}" for k in range(1, 5)]
+    units = {
+        "positions": ["rad", "rad", "m", "rad"],
+        "velocities": ["rad/s", "rad/s", "m/s", "rad/s"],
+    }
+    for name, unit in units.items():
+        labels = [f"{joint} ({u})" for joint, u in zip(joints, unit, strict=True)]
+        assert [s["label"] for s in plots[name]["series"]] == labels
+        legend = plots[name]["legend"][-4:]
+        assert [row["label"] for row in legend] == labels  # which colour is which joint
+        assert len({row["marker"] for row in legend}) == 4
+    for plot in plots.values():
+        for series in plot["series"][:1] if plot["name"] == "manipulability" else plot["series"]:
+            span = series["max"] - series["min"]
+            assert series["high"] <= series["max"] - 0.05 * span, (plot["name"], series)
+            assert series["low"] >= series["min"] + 0.05 * span, (plot["name"], series)
+    velocity = plots["velocities"]["series"][0]
+    assert velocity["high"] - velocity["low"] > 0.5  # the move's peak is in the data drawn
+
+
+def test_views_and_plots_have_names_and_text_and_the_lines_are_live_regions(page, arm):
+    arm.wait(1.0)
+    canvases = page.evaluate(
+        """() => [...document.querySelectorAll("canvas")].map((canvas) => ({
+          role: canvas.getAttribute("role"), label: canvas.getAttribute("aria-label"),
+          text: document.getElementById(canvas.getAttribute("aria-describedby")).textContent,
+        }))"""
+    )
+    assert len(canvases) == 5, canvases  # two views, three plots
+    for canvas in canvases:
+        assert canvas["role"] == "img" and canvas["label"], canvas
+    q = page_joints(page)
+    shown = [f"{value:.4f}".replace("-0.0000", "0.0000") for value in q]
+    assert f"joint1 {shown[0]} rad" in page.inner_text("#positions-text")
+    assert f"joint3 {shown[2]} m" in page.inner_text("#positions-text")
+    assert page.get_by_role("img").count() == 5
+    for element_id in ("status", "progress", "ik", "fk", "missing"):
+        assert page.get_attribute(f"#{element_id}", "aria-live") == "polite", element_id
+    enter_pose(page, 2.0, 0.3, 0.6, 0.0)
+    page.select_option("#target", "pose")
+    page.click("#sequential")
+    alert = page.get_by_role("alert")
+    page.wait_for_function("document.getElementById('message').textContent.includes('beyond')")
+    assert "beyond the reach" in alert.inner_text()
+
+
+def test_velocities_never_read_minus_zero(page, arm):
+    arm.command_velocity([-0.2, 0.0, 0.0, 0.0], 0.3)  # moved, then braked: tiny residues
+    arm.wait(1.0)
+    assert "-0.0000" not in page.inner_text("#readout")
+    assert page.evaluate("[-1e-9, -0, -4e-5, 4e-5, 0].map(f)") == ["0.0000"] * 5
+    assert page.evaluate("f(-5e-4)") == "-0.0005"
