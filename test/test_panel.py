@@ -328,7 +328,8 @@ def test_an_ik_refusal_stays_under_the_ik_boxes_until_they_change(page, arm):
             "n => window.seen.message.filter((t) => t.includes('beyond')).length >= n", arg=count
         )
     lines = recorded(page, "message")
-    assert [line for line in lines if line] == [lines[-1]] * 2 or len(lines) >= 3, lines
+    refusals = [line for line in lines if "beyond" in line]
+    assert lines[-3:] == [refusals[0], "", refusals[1]], lines  # cleared, then said again
     assert re.fullmatch(r"\d\d:\d\d:\d\d move refused: target 2\.022 m .* beyond .*", lines[-1])
     assert page.inner_text("#ik") == ""  # a move's refusal is the move's only
 

@@ -18,7 +18,8 @@ function connect() {
   panel.socket = socket;
   socket.onmessage = (event) => receive(JSON.parse(event.data));
   socket.onclose = () => {
-    document.getElementById("status").textContent = "panel server lost: reconnecting...";
+    text("status", "panel server lost: reconnecting...");
+    text("rtf", "");
     setTimeout(connect, 1000);
   };
 }
@@ -63,8 +64,8 @@ function onState(state) {
   }
   while (panel.history.length && panel.history[0].t < now - HISTORY_SEC) panel.history.shift();
   const status = state.status;
-  text("status", status ? `simulator: ${status.message}, real-time factor ` +
-    `${status.real_time_factor}` : "simulator: no status yet");
+  text("status", status ? `simulator: ${status.message}` : "simulator: no status yet");
+  text("rtf", status ? `, real-time factor ${status.real_time_factor}` : "");
   text("missing", state.missing.length ? `missing: ${state.missing.join(", ")}` : "");
   text("progress", state.goal ? goalText(state.goal, state) : "");
   readout(state);
@@ -93,7 +94,11 @@ function f(value) {
   const shown = Number(value).toFixed(4);
   return Number(shown) === 0 ? shown.replace("-", "") : shown;
 }
-function text(id, value) { document.getElementById(id).textContent = value; }
+// Changes the text only when it differs: a live region speaks each change.
+function text(id, value) {
+  const element = document.getElementById(id);
+  if (element.textContent !== value) element.textContent = value;
+}
 function show(id, lines, refusals) {
   const box = document.getElementById(id);
   box.replaceChildren(...lines.map((line, i) => {
@@ -225,7 +230,7 @@ function jointPlot(id, model, units, symmetric) {
     scale: model.units[j] === "m" ? linear : angular, value: (u, v) => v === null ? "" : f(v),
   }));
   return timePlot(id, series, {
-    [angular]: { range: padded(0.05, symmetric) }, [linear]: { range: padded(0.005, symmetric) },
+    [angular]: { range: padded(0.1, symmetric) }, [linear]: { range: padded(0.02, symmetric) },
   }, [
     { scale: angular, label: angular, size: 50 },
     { scale: linear, label: linear, side: 1, grid: { show: false }, size: 50 },
