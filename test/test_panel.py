@@ -336,9 +336,9 @@ def test_an_ik_refusal_stays_under_the_ik_boxes_until_they_change(page, arm):
 
 def control_box_layout(page) -> dict[str, dict]:
     return page.evaluate(
-        """() => Object.fromEntries(["controls", "top", "side"].map((id) => {
+        """() => Object.fromEntries(["x", "top", "side"].map((id) => {
           const box = document.getElementById(id).closest(".box").getBoundingClientRect();
-          return [id, { x: box.x, y: box.y, width: box.width }];
+          return [id === "x" ? "controls" : id, { x: box.x, y: box.y, width: box.width }];
         }))"""
     )
 
