@@ -14,7 +14,7 @@ CONTROL_MSGS_SOURCES := $(wildcard $(CONTROL_MSGS)/CMakeLists.txt $(CONTROL_MSGS
 	$(CONTROL_MSGS)/*/*.msg $(CONTROL_MSGS)/*/*.srv $(CONTROL_MSGS)/*/*.action \
 	scara_interfaces/cmake/*.cmake)
 
-.PHONY: setup test lint browser demo bench clean
+.PHONY: setup test lint browser demo docs bench clean
 setup: $(VENV)/.scara_ros
 
 $(VENV)/.requirements: requirements.txt requirements-dev.txt
@@ -64,6 +64,10 @@ browser:
 
 demo: setup
 	$(BIN)/python -m scara_ros.demo
+
+# docs/parameters.md from the nodes' ParamSpec rows and config/*.yaml (test/test_docs.py checks it)
+docs: setup
+	$(BIN)/python scripts/params_doc.py
 
 $(VENV)/.requirements-bench: $(VENV)/.requirements requirements-bench.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements-bench.txt
