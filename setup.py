@@ -23,14 +23,14 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "scara_ik_service = scara_ros.nodes.ik_service:main",
-            "scara_jacobian = scara_ros.nodes.jacobian:main",
-            "scara_joint_simulator = scara_ros.nodes.joint_simulator:main",
-            "scara_fleet_simulator = scara_ros.nodes.fleet_simulator:main",
+            "scara_ik_service = scara_ros.nodes.entry_points:scara_ik_service",
+            "scara_jacobian = scara_ros.nodes.entry_points:scara_jacobian",
+            "scara_joint_simulator = scara_ros.nodes.entry_points:scara_joint_simulator",
+            "scara_fleet_simulator = scara_ros.nodes.entry_points:scara_fleet_simulator",
             "scara_paper = scara_ros.paper:main",
             "scara = scara_ros.cli:entry_point",
             "scara_keystore = scara_ros.keystore:main",
-            "scara_panel = scara_ros.nodes.panel:main",
+            "scara_panel = scara_ros.nodes.entry_points:scara_panel",
         ],
     },
 )

@@ -13,11 +13,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
 from scara_ros.nodes import ik_service, joint_simulator
-from scara_ros.nodes.params import DEFAULT_PARAMS_FILES, run
+from scara_ros.nodes.params import run
 
 NODES = {
-    "ik": (ik_service.IKServiceNode, DEFAULT_PARAMS_FILES),
-    "simulator": (joint_simulator.JointSimulatorNode, joint_simulator.PARAMS_FILES),
+    "ik": ik_service.IKServiceNode,
+    "simulator": joint_simulator.JointSimulatorNode,
 }
 EXECUTORS = {
     "single": SingleThreadedExecutor,
@@ -27,5 +27,4 @@ EXECUTORS = {
 
 if __name__ == "__main__":
     node, executor = sys.argv[1:3]
-    make_node, params_files = NODES[node]
-    run(make_node, [sys.argv[0], *sys.argv[3:]], params_files, EXECUTORS[executor])
+    run(NODES[node], [sys.argv[0], *sys.argv[3:]], executor=EXECUTORS[executor])

@@ -118,9 +118,9 @@ def main(argv: list[str] | None = None) -> int:
 
         return paper.main(argv[1:])
     if argv[:1] == ["panel"]:
-        from scara_ros.nodes import panel
+        from scara_ros.nodes import entry_points
 
-        panel.main(["scara panel", *argv[1:]])
+        entry_points.start("scara_panel", ["scara panel", *argv[1:]])
         return OK
     try:
         args = build_parser().parse_args(argv)

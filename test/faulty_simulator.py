@@ -12,7 +12,7 @@ import threading
 import time
 from pathlib import Path
 
-from scara_ros.nodes.joint_simulator import PARAMS_FILES, JointSimulatorNode, executor
+from scara_ros.nodes.joint_simulator import JointSimulatorNode, executor
 from scara_ros.nodes.params import run
 
 POLL_SEC = 0.02
@@ -39,4 +39,4 @@ def _fail(*_) -> None:
 
 
 if __name__ == "__main__":
-    run(FaultySimulatorNode, params_files=PARAMS_FILES, executor=executor)
+    run(FaultySimulatorNode, executor=executor)

@@ -12,6 +12,7 @@ import os
 import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -46,7 +47,11 @@ class ParamSpec:
             if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
                 raise ConfigError(f"{self.name} = {value!r} must be a list of strings")
             return StringList(value)
-        if self.kind is float and isinstance(value, int | float) and not isinstance(value, bool):
+        if self.kind is list:
+            if not isinstance(value, list) or not all(map(_is_number, value)):
+                raise ConfigError(f"{self.name} = {value!r} must be a list of numbers")
+            return [float(v) for v in value]
+        if self.kind is float and _is_number(value):
             value = float(value)
         if not isinstance(value, self.kind) or (self.kind is int and isinstance(value, bool)):
             raise ConfigError(f"{self.name} = {value!r} must be of type {self.kind.__name__}")
@@ -63,6 +68,11 @@ class ParamSpec:
             raise ConfigError(f"{self.name} = {value} is below its minimum {self.minimum}")
         if self.maximum is not None and value > self.maximum:
             raise ConfigError(f"{self.name} = {value} is above its maximum {self.maximum}")
+
+
+def _is_number(value: Any) -> bool:
+    """An int or a float (not a bool): what a float parameter accepts."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def check_params(specs: Iterable[ParamSpec], values: Mapping[str, Any]) -> dict[str, ParamValue]:
@@ -107,3 +117,19 @@ def config_path(name: str) -> Path:
         if candidate.is_file():
             return candidate
     raise ConfigError(f"config file {name} not found in {', '.join(map(str, candidates))}")
+
+
+@cache
+def config_values() -> dict[str, tuple[Any, str]]:
+    """Every parameter the package's ``config/*.yaml`` files set: its value and file name.
+
+    These are the nodes' defaults; raises ConfigError if the folder is missing or two files
+    set one parameter.
+    """
+    values: dict[str, tuple[Any, str]] = {}
+    for path in sorted(config_path("arm.yaml").parent.glob("*.yaml")):
+        for name, value in load_params_file(path).items():
+            if name in values:
+                raise ConfigError(f"{name} is set in both {values[name][1]} and {path.name}")
+            values[name] = value, path.name
+    return values

@@ -15,7 +15,6 @@ together (:class:`scara_ros.core.fleet.FleetSimulation`).
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import os
 import re
 import sys
@@ -30,7 +29,7 @@ from scara_ros.core.fleet import FleetSimulation
 from scara_ros.core.fleet_controller import FleetController
 from scara_ros.core.model import joint_errors
 from scara_ros.core.pacing import Pacer, RealTimeMeter
-from scara_ros.core.params import ConfigError, ParamSpec, StringList
+from scara_ros.core.params import ConfigError, ParamSpec
 from scara_ros.core.urdf import robot_urdf
 from scara_ros.dds import FLEET_PROFILE
 from scara_ros.nodes.arm_interface import (
@@ -40,27 +39,10 @@ from scara_ros.nodes.arm_interface import (
     report_publishing_failure,
 )
 from scara_ros.nodes.executor import PoolExecutor
-from scara_ros.nodes.joint_simulator import (
-    GIL_SWITCH_INTERVAL,
-    PARAMS_FILES,
-    SIMULATOR_PARAMS,
-    LiveSettings,
-    dynamics,
-)
+from scara_ros.nodes.joint_simulator import GIL_SWITCH_INTERVAL, LiveSettings, dynamics
 from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.nodes.schema import FLEET_PARAMS, PER_ARM_PREFIX
 
-ARMS = ParamSpec(
-    "arms", "namespaces of the arms, relative to the node's", kind=StringList, read_only=True
-)
-FLEET_PARAMS = (
-    ARMS,
-    *(
-        dataclasses.replace(spec, read_only=True) if spec.name == "initial_positions" else spec
-        for spec in SIMULATOR_PARAMS
-        if spec.name != "publish_clock"
-    ),
-)
-FLEET_PARAMS_FILES = (*PARAMS_FILES, "fleet.yaml")
 PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # rmw_fastrtps_cpp's, read at rclpy.init
 ARMS_PER_EXECUTOR = 10  # see serve()
 THREADS_PER_EXECUTOR = 4  # goals overlapping in preemptions and cancels, services
@@ -86,7 +68,7 @@ def arm_namespaces(names: list[str]) -> list[str]:
 def initial_spec(name: str) -> ParamSpec:
     """The optional parameter with the initial positions of arm ``name``."""
     return ParamSpec(
-        f"initial_positions_of.{name.replace('/', '.')}",
+        f"{PER_ARM_PREFIX}{name.replace('/', '.')}",
         f"joint positions of {name} at start and reset (rad, rad, m, rad)",
         list,
         read_only=True,
@@ -251,7 +233,6 @@ def main(args: list[str] | None = None) -> None:
     run(
         FleetSimulatorNode,
         args,
-        params_files=FLEET_PARAMS_FILES,
         serve=serve,
         dds_profile=FLEET_PROFILE,  # writers for a hundred streams: see the file
     )

@@ -13,9 +13,10 @@ from sensor_msgs.msg import JointState
 
 from scara_interfaces.srv import SolveFK, SolveIK
 from scara_ros.core.kinematics import forward
-from scara_ros.core.model import JOINT_NAMES, ScaraModel, model_params
+from scara_ros.core.model import JOINT_NAMES, ScaraModel
 from scara_ros.nodes.convert import joint_vector, solve_pose
 from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.nodes.schema import IK_SERVICE_PARAMS
 
 
 class IKServiceNode(Node):
@@ -23,10 +24,9 @@ class IKServiceNode(Node):
 
     def __init__(self) -> None:
         super().__init__("scara_ik_service")
-        specs = model_params("ik.")
-        values = declare(self, specs)
+        values = declare(self, IK_SERVICE_PARAMS)
         self.model = ScaraModel.from_params(values)
-        apply_live(self, specs, values, self.set_model)
+        apply_live(self, IK_SERVICE_PARAMS, values, self.set_model)
         self.create_service(SolveIK, "scara/solve_ik", self.solve_ik)
         self.create_service(SolveFK, "scara/solve_fk", self.solve_fk)
         self.get_logger().info("serving scara/solve_ik and scara/solve_fk")

@@ -28,14 +28,10 @@ from scara_ros.core.kinematics import (
     tool_jacobian,
     tool_quaternion,
 )
-from scara_ros.core.model import JOINT_NAMES, ScaraModel, model_params
-from scara_ros.core.params import ParamSpec
+from scara_ros.core.model import JOINT_NAMES, ScaraModel
 from scara_ros.nodes.convert import joint_state_arrays, joint_vector
 from scara_ros.nodes.params import apply_live, declare, run
-
-FRAME_PARAMS = (
-    ParamSpec("frames.base", "frame of the published pose and twist (REP 103 base)", kind=str),
-)
+from scara_ros.nodes.schema import JACOBIAN_PARAMS
 
 
 class JacobianNode(Node):
@@ -43,10 +39,9 @@ class JacobianNode(Node):
 
     def __init__(self) -> None:
         super().__init__("scara_jacobian")
-        specs = model_params("velocity.") + FRAME_PARAMS
-        values = declare(self, specs)
+        values = declare(self, JACOBIAN_PARAMS)
         self.configure(values)
-        apply_live(self, specs, values, self.configure)
+        apply_live(self, JACOBIAN_PARAMS, values, self.configure)
         self.q: np.ndarray | None = None
         self.pose_pub = self.create_publisher(PoseStamped, "scara/ee_pose", 10)
         self.twist_pub = self.create_publisher(TwistStamped, "scara/ee_twist", 10)
@@ -136,7 +131,7 @@ class JacobianNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    run(JacobianNode, args, params_files=("arm.yaml", "nodes.yaml"))
+    run(JacobianNode, args)
 
 
 if __name__ == "__main__":

@@ -23,15 +23,15 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
-from scara_ros.core.control import CONTROL_PARAMS, ComputedTorqueGains
+from scara_ros.core.control import ComputedTorqueGains
 from scara_ros.core.controller import ArmController, ArmSnapshot
-from scara_ros.core.dynamics import DYNAMICS_PARAMS, ScaraDynamics
-from scara_ros.core.joint_trajectory import CONTROLLER_PARAMS, ControllerSettings
-from scara_ros.core.limits import MOTION_PARAMS, MotionLimits
-from scara_ros.core.model import ScaraModel, joint_errors, model_params
+from scara_ros.core.dynamics import ScaraDynamics
+from scara_ros.core.joint_trajectory import ControllerSettings
+from scara_ros.core.limits import MotionLimits
+from scara_ros.core.model import ScaraModel, joint_errors
 from scara_ros.core.pacing import Pacer, RealTimeMeter
-from scara_ros.core.params import ConfigError, ParamSpec
-from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
+from scara_ros.core.params import ConfigError
+from scara_ros.core.simulation import ArmSimulation, SimulationSettings
 from scara_ros.core.urdf import robot_urdf
 from scara_ros.nodes.arm_interface import (
     ArmInterface,
@@ -42,31 +42,8 @@ from scara_ros.nodes.arm_interface import (
 from scara_ros.nodes.convert import stamp
 from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.nodes.schema import SIMULATOR_PARAMS
 
-PUBLISH_PARAMS = (
-    ParamSpec(
-        "publish_rate", "joint_states rate in simulated time (Hz)", minimum=1.0, maximum=1000.0
-    ),
-    ParamSpec(
-        "publish_clock", "publish /clock with the simulated time and stamp with it", kind=bool
-    ),
-    ParamSpec(
-        "real_time_factor",
-        "simulated seconds per wall second; 0: as fast as possible",
-        minimum=0.0,
-        maximum=1000.0,
-    ),
-)
-SIMULATOR_PARAMS = (
-    model_params("ik.")  # for MoveToPose; velocity.* are the Jacobian node's
-    + DYNAMICS_PARAMS
-    + CONTROL_PARAMS
-    + SIMULATION_PARAMS
-    + PUBLISH_PARAMS
-    + MOTION_PARAMS
-    + CONTROLLER_PARAMS
-)
-PARAMS_FILES = ("arm.yaml", "dynamics.yaml", "simulator.yaml", "motion.yaml", "controller.yaml")
 # s: how long a thread may hold the interpreter while another waits for it (Python's default
 # is 5 ms); the physics thread wakes at its deadlines and must not wait behind a busy thread
 GIL_SWITCH_INTERVAL = 0.001
@@ -229,7 +206,7 @@ def executor() -> PoolExecutor:
 
 def main(args: list[str] | None = None) -> None:
     sys.setswitchinterval(GIL_SWITCH_INTERVAL)
-    run(JointSimulatorNode, args, params_files=PARAMS_FILES, executor=executor)
+    run(JointSimulatorNode, args, executor=executor)
 
 
 if __name__ == "__main__":

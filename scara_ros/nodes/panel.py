@@ -8,25 +8,17 @@ arm's namespace, ``--ros-args -r __ns:=/arm1``), see :mod:`scara_ros.panel`.
 
 from __future__ import annotations
 
+import errno
+import socket
+
 from aiohttp import web
 from rclpy.node import Node
 
-from scara_ros.core.model import ScaraModel, model_params
-from scara_ros.core.params import ParamSpec
-from scara_ros.nodes.params import declare, run
+from scara_ros.core.model import ScaraModel
+from scara_ros.nodes.params import StartError, declare, run
+from scara_ros.nodes.schema import PANEL_PARAMS
 from scara_ros.panel.bridge import ArmBridge
 from scara_ros.panel.web import make_app
-
-PANEL_PARAMS = (
-    ParamSpec(
-        "host",
-        "address the page is served on (127.0.0.1: this machine only; 0.0.0.0: every interface)",
-        kind=str,
-        read_only=True,
-    ),
-    ParamSpec("port", "TCP port of the page", kind=int, minimum=1, maximum=65535, read_only=True),
-)
-PARAMS_FILES = ("arm.yaml", "panel.yaml")
 
 
 class PanelNode(Node):
@@ -34,9 +26,25 @@ class PanelNode(Node):
 
     def __init__(self) -> None:
         super().__init__("scara_panel")
-        values = declare(self, model_params() + PANEL_PARAMS)
+        values = declare(self, PANEL_PARAMS)
         self.model = ScaraModel.from_params(values)
         self.host, self.port = values["host"], values["port"]
+        self.socket = listen(self.host, self.port)
+
+
+def listen(host: str, port: int) -> socket.socket:
+    """A TCP socket listening on ``host``:``port``, or StartError saying which to change."""
+    try:
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        return socket.create_server((host, port), family=family, backlog=128)
+    except socket.gaierror:
+        raise StartError(f"host {host!r} is not an address: pass --ros-args -p host:=A") from None
+    except OSError as error:
+        if error.errno == errno.EADDRINUSE:
+            problem = f"port {port} on {host} is in use: pass --ros-args -p port:=N"
+        else:
+            problem = f"cannot listen on {host}:{port}: {error.strerror}: pass -p host:=A, port:=N"
+        raise StartError(problem) from None
 
 
 def serve(node: PanelNode) -> None:
@@ -45,13 +53,13 @@ def serve(node: PanelNode) -> None:
     try:
         print(f"scara panel: http://{node.host}:{node.port}/", flush=True)
         app = make_app(bridge, node.model)
-        web.run_app(app, host=node.host, port=node.port, print=None, shutdown_timeout=2.0)
+        web.run_app(app, sock=node.socket, print=None, shutdown_timeout=2.0)
     finally:
         bridge.stop()
 
 
 def main(args: list[str] | None = None) -> None:
-    run(PanelNode, args, params_files=PARAMS_FILES, serve=serve)
+    run(PanelNode, args, serve=serve)
 
 
 if __name__ == "__main__":

@@ -8,28 +8,42 @@ one that ``--params-file`` accepts.
 
 from __future__ import annotations
 
+import array
+import difflib
 import gc
 import math
+import os
+import re
 import sys
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from pathlib import Path
 
 import rclpy
+import yaml
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import (
-    InvalidParameterValueException,
-    ParameterUninitializedException,
-)
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
+from rclpy.logging import LoggingSeverity, get_logger_level, set_logger_level
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from scara_ros.core.params import ConfigError, ParamSpec, ParamValue, StringList, config_path
+from scara_ros.core.params import (
+    ConfigError,
+    ParamSpec,
+    ParamValue,
+    StringList,
+    config_values,
+    flatten,
+)
 from scara_ros.dds import PROFILE, use_scara_profile
+from scara_ros.nodes.entry_points import ENTRY_POINTS, asks_for_help, entry_point_of, help_for_file
+from scara_ros.nodes.schema import PER_ARM_PREFIX
 
 RCLError = rclpy_implementation.RCLError
-
-DEFAULT_PARAMS_FILES = ("arm.yaml",)
+UnknownROSArgsError = rclpy_implementation.UnknownROSArgsError
+MAX_DOMAIN_ID = 232  # Fast DDS's ports (7400 + 250 per domain) end at 65535 beyond it
+RCLPY_PARAMS = ("use_sim_time", "start_type_description_service")  # every rclpy node's
 
 _ROS_TYPES = {
     float: Parameter.Type.DOUBLE,
@@ -55,18 +69,45 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 
 def declare(node: Node, specs: Iterable[ParamSpec]) -> dict[str, ParamValue]:
-    """Declare ``specs`` on ``node`` (values from the params files) and return the values."""
+    """Declare ``specs`` on ``node`` and return their values, each checked by its spec.
+
+    A value comes from the command line or the user's params files, else from the package's
+    ``config/*.yaml``; an integer is taken where a float is declared; ConfigError if a value
+    is of another type or out of its bounds.
+    """
+    overrides = _overrides(node)
+    defaults = config_values()
     values = {}
     for spec in specs:
-        parameter = node.declare_parameter(spec.name, _ROS_TYPES[spec.kind], descriptor(spec))
-        try:
-            value = parameter.value
-        except ParameterUninitializedException:
-            continue
-        if value is None:  # declared, not set
-            continue
-        values[spec.name] = list(value) if spec.kind in (list, StringList) else value
+        given = overrides.get(spec.name)
+        value = _plain(given.value) if given is not None else defaults.get(spec.name, (None,))[0]
+        if value is not None:
+            value = spec.check(value)
+            overrides[spec.name] = Parameter(spec.name, _ROS_TYPES[spec.kind], value)
+            values[spec.name] = value
+        node.declare_parameter(spec.name, _ROS_TYPES[spec.kind], descriptor(spec))
     return values
+
+
+def _overrides(node: Node) -> dict[str, Parameter]:
+    """The values ``node`` was started with (command line, params files), by name: rclpy
+    7.1 keeps them in ``Node._parameter_overrides``, with no public accessor."""
+    return node._parameter_overrides
+
+
+def _plain(value: object) -> object:
+    """A parameter value with its arrays as lists."""
+    return list(value) if isinstance(value, tuple | array.array) else value
+
+
+def _as_declared(parameter: Parameter, spec: ParamSpec | None) -> Parameter:
+    """``parameter`` as a float (array) if ``spec`` is one and it is an integer (array)."""
+    if spec is not None and spec.kind is float and parameter.type_ is Parameter.Type.INTEGER:
+        return Parameter(parameter.name, Parameter.Type.DOUBLE, float(parameter.value))
+    if spec is not None and spec.kind is list and parameter.type_ is Parameter.Type.INTEGER_ARRAY:
+        values = [float(v) for v in parameter.value]
+        return Parameter(parameter.name, Parameter.Type.DOUBLE_ARRAY, values)
+    return parameter
 
 
 Apply = Callable[[dict[str, ParamValue]], None]
@@ -77,7 +118,8 @@ def apply_live(
 ) -> None:
     """Apply sets of the live ``specs`` on ``node`` through ``apply``, or refuse them.
 
-    ``values`` are the node's current values (from :func:`declare`), kept up to date.
+    ``values`` are the node's current values (from :func:`declare`), kept up to date. An
+    integer set where a float is declared is taken as that float, as at start.
     ``apply(new_values)`` gets every value as it would be after the set; it raises
     ConfigError (the set is refused with its message) or applies them.
     """
@@ -98,44 +140,200 @@ def apply_live(
         values.update(changed)
         return SetParametersResult(successful=True)
 
+    node.add_pre_set_parameters_callback(
+        lambda parameters: [_as_declared(p, live.get(p.name)) for p in parameters]
+    )
     node.add_on_set_parameters_callback(on_set)
 
 
-def with_default_params(argv: Sequence[str], files: Iterable[str]) -> list[str]:
-    """Put the package's parameter files before the user's arguments, which override them."""
-    defaults = []
-    for name in files:
-        defaults += ["--params-file", str(config_path(name))]
-    return [argv[0], "--ros-args", *defaults, "--", *argv[1:]]
+class StartError(Exception):
+    """Why a node cannot start, in one line that names the value and what changes it."""
+
+
+def check_arguments(argv: Sequence[str], entry_point: str | None) -> None:
+    """Refuse, with StartError, what rcl would refuse unclearly or take silently: arguments
+    before ``--ros-args``, a params file that is missing or not one, a namespace or node
+    name rcl refuses, a ROS_DOMAIN_ID out of range; and, with ConfigError, parameters
+    ``entry_point`` (if known) does not have (:func:`check_parameter_names`)."""
+    for argument in _own_arguments(argv):
+        raise StartError(f"unexpected argument {argument!r}: ROS arguments follow --ros-args")
+    files = {}
+    for flag, value in _ros_arguments(argv):
+        if flag == "--params-file":
+            files[value] = read_params_file(value)
+        elif flag in ("-r", "--remap"):
+            check_remap(value)
+    check_domain_id(os.environ.get("ROS_DOMAIN_ID", ""))
+    if entry_point is not None:
+        check_parameter_names(entry_point, command_line_parameters(argv), files)
+
+
+def check_parameter_names(
+    entry_point: str, by_hand: Iterable[str], files: dict[str, dict]
+) -> None:
+    """ConfigError naming a parameter set with ``-p`` that ``entry_point``'s node does not
+    have, or one in a params file (in ``/**`` or a scara node's section) that no scara_ros
+    node has: a params file may serve several nodes, each taking its own."""
+    specs = ENTRY_POINTS[entry_point][1]
+    own = {spec.name for spec in specs} | set(RCLPY_PARAMS)
+    per_arm = PER_ARM_PREFIX if any(spec.name == "arms" for spec in specs) else None
+    for name in by_hand:
+        if name not in own and not (per_arm and name.startswith(per_arm)):
+            raise ConfigError(f"{name} is not a parameter of {entry_point}{_nearest(name, own)}")
+    known = own | set(config_values())
+    known |= {spec.name for _, others in ENTRY_POINTS.values() for spec in others}
+    for path, document in files.items():
+        for section, values in (document or {}).items():
+            if section == "/**" or section.rpartition("/")[2] in ENTRY_POINTS:
+                for name in flatten(values["ros__parameters"]):
+                    if name not in known and not name.startswith(PER_ARM_PREFIX):
+                        raise ConfigError(
+                            f"{name} in {path} is not a parameter of any scara_ros node"
+                            + _nearest(name, known)
+                        )
+
+
+def _nearest(name: str, names: Iterable[str]) -> str:
+    nearest = difflib.get_close_matches(name, sorted(names), n=1)
+    return f" (did you mean {nearest[0]}?)" if nearest else ""
+
+
+def _own_arguments(argv: Sequence[str]) -> Iterator[str]:
+    """The arguments outside ``--ros-args ... [--]`` sections (not the program)."""
+    ros = False
+    for argument in argv[1:]:
+        if argument == "--ros-args" or (ros and argument == "--"):
+            ros = argument == "--ros-args"
+        elif not ros:
+            yield argument
+
+
+_ROS_FLAGS_WITH_VALUE = frozenset(
+    ("-p", "--param", "-r", "--remap", "--params-file", "-e", "--enclave", "--log-level")
+) | {"--log-config-file"}
+
+
+def _ros_arguments(argv: Sequence[str]) -> Iterator[tuple[str, str]]:
+    """(flag, value) of each ROS argument that takes a value."""
+    ros, flag = False, None
+    for argument in argv[1:]:
+        if flag is not None:
+            yield flag, argument
+            flag = None
+        elif argument == "--ros-args" or (ros and argument == "--"):
+            ros = argument == "--ros-args"
+        elif ros and argument in _ROS_FLAGS_WITH_VALUE:
+            flag = argument
+
+
+def command_line_parameters(argv: Sequence[str]) -> set[str]:
+    """Names set with ``-p NAME:=VALUE`` for every node (no ``node:`` prefix)."""
+    names = set()
+    for flag, value in _ros_arguments(argv):
+        name = value.partition(":=")[0]
+        if flag in ("-p", "--param") and ":" not in name:
+            names.add(name)
+    return names
+
+
+def read_params_file(path: str) -> dict | None:
+    """The document of params file ``path``; StartError unless it is a readable YAML file
+    of ``NODE: {ros__parameters: {...}}`` sections (or empty)."""
+    try:
+        document = yaml.safe_load(Path(path).read_text())
+    except OSError as error:
+        raise StartError(f"params file {path}: {error.strerror}") from None
+    except yaml.YAMLError as error:
+        where = getattr(error, "problem_mark", None)
+        line = f" (line {where.line + 1})" if where else ""
+        raise StartError(f"params file {path} is not YAML{line}") from None
+    sections = document.values() if isinstance(document, dict) else [document]
+    if document is not None and not all(
+        isinstance(section, dict) and isinstance(section.get("ros__parameters"), dict)
+        for section in sections
+    ):
+        raise StartError(
+            f"params file {path} is not a ROS 2 params file (NODE: ros__parameters: NAME: VALUE)"
+        )
+    return document
+
+
+def check_remap(rule: str) -> None:
+    """StartError if ``rule`` sets a namespace (``__ns``) or node name (``__node``) rcl refuses."""
+    target, _, value = rule.partition(":=")
+    target = target.rpartition(":")[2]  # a node:__ns:=... rule
+    if target == "__ns":
+        if not value.startswith("/"):
+            raise StartError(f"namespace {value!r} is not absolute: pass -r __ns:=/{value}")
+        problem = rclpy_implementation.rclpy_get_validation_error_for_namespace(value)
+        if problem:
+            raise StartError(f"namespace {value!r}: {problem[0]}: pass -r __ns:=/NAME")
+    elif target in ("__node", "__name"):
+        problem = rclpy_implementation.rclpy_get_validation_error_for_node_name(value)
+        if problem:
+            raise StartError(f"node name {value!r}: {problem[0]}: pass -r __node:=NAME")
+
+
+def check_domain_id(text: str) -> None:
+    """StartError unless ``text`` (ROS_DOMAIN_ID) is empty or a domain Fast DDS can use."""
+    if text.strip() and not (text.strip().isdigit() and int(text) <= MAX_DOMAIN_ID):
+        raise StartError(f"ROS_DOMAIN_ID={text} is not 0..{MAX_DOMAIN_ID}: set ROS_DOMAIN_ID=N")
+
+
+def init(argv: Sequence[str]) -> None:
+    """``rclpy.init`` with rcl's own error logs held back: its error is raised as StartError."""
+    before = get_logger_level("rcl")
+    set_logger_level("rcl", LoggingSeverity.FATAL)
+    try:
+        rclpy.init(args=argv)
+    except UnknownROSArgsError as error:
+        unknown = " ".join(re.findall(r"'([^']*)'", str(error)))  # str of a list of them
+        raise StartError(f"unknown ROS argument {unknown} (-h goes before --ros-args)") from None
+    except RCLError as error:
+        raise StartError(rcl_reason(error)) from None
+    finally:
+        if get_logger_level("rcl") == LoggingSeverity.FATAL:  # not set by --log-level
+            set_logger_level("rcl", before)
+
+
+def rcl_reason(error: Exception) -> str:
+    """rcl's error message in one line, without its source locations."""
+    return " ".join(re.sub(r",? at /[^,]*:\d+", "", str(error)).split())
 
 
 def run(
     make_node: Callable[[], Node],
     args: Sequence[str] | None = None,
-    params_files: Iterable[str] = DEFAULT_PARAMS_FILES,
     executor: Callable[[], Executor] = SingleThreadedExecutor,
     serve: Callable[[Node], None] | None = None,
     dds_profile: str = PROFILE,
 ) -> None:
-    """Start a node with the default parameter files and the package's Fast DDS profile
+    """Start a node (its parameters: :func:`declare`) with the package's Fast DDS profile
     ``dds_profile`` (see :func:`use_scara_profile`), spin it (or hand it to ``serve``,
     which returns when the process is to stop), and stop it cleanly.
 
-    Invalid configuration ends the process with a message naming the parameter and the bound
-    and a non-zero exit status.
+    ``-h`` or ``--help`` before ``--ros-args`` prints the help and starts nothing. A node that
+    cannot start (invalid configuration, arguments rcl refuses) ends the process with one
+    line naming the value and what changes it, and exit status 1.
     """
     argv = list(sys.argv if args is None else args)
+    program = Path(argv[0]).name
+    source = sys.modules[make_node.__module__].__file__
+    if asks_for_help(argv):
+        print(help_for_file(source, argv[0]))
+        return
     try:
+        check_arguments(argv, entry_point_of(source))
         use_scara_profile(dds_profile)
-        rclpy.init(args=with_default_params(argv, params_files))
+        init(argv)
         node = make_node()
         gc.freeze()  # what start made lives on: spare each full collection from walking it
     except (ConfigError, InvalidParameterValueException) as error:
         rclpy.try_shutdown()
-        raise SystemExit(f"{argv[0]}: invalid configuration: {error}") from None
-    except RCLError as error:  # e.g. DDS security asked for and impossible
+        raise SystemExit(f"{program}: invalid configuration: {error}") from None
+    except (StartError, RCLError) as error:  # RCLError: e.g. DDS security asked for, impossible
         rclpy.try_shutdown()
-        raise SystemExit(f"{argv[0]}: cannot start: {error}") from None
+        raise SystemExit(f"{program}: cannot start: {rcl_reason(error)}") from None
     try:
         serve(node) if serve else rclpy.spin(node, executor())
     except (KeyboardInterrupt, ExternalShutdownException):

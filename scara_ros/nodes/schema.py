@@ -1,0 +1,65 @@
+"""Each node entry point's parameters as ParamSpec rows, without ROS imports: the nodes
+declare them, and ``--help`` lists them without starting rclpy."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from scara_ros.core.control import CONTROL_PARAMS
+from scara_ros.core.dynamics import DYNAMICS_PARAMS
+from scara_ros.core.joint_trajectory import CONTROLLER_PARAMS
+from scara_ros.core.limits import MOTION_PARAMS
+from scara_ros.core.model import model_params
+from scara_ros.core.params import ParamSpec, StringList
+from scara_ros.core.simulation import SIMULATION_PARAMS
+
+IK_SERVICE_PARAMS = model_params("ik.")
+FRAME_PARAMS = (
+    ParamSpec("frames.base", "frame of the published pose and twist (REP 103 base)", kind=str),
+)
+JACOBIAN_PARAMS = model_params("velocity.") + FRAME_PARAMS
+PUBLISH_PARAMS = (
+    ParamSpec(
+        "publish_rate", "joint_states rate in simulated time (Hz)", minimum=1.0, maximum=1000.0
+    ),
+    ParamSpec(
+        "publish_clock", "publish /clock with the simulated time and stamp with it", kind=bool
+    ),
+    ParamSpec(
+        "real_time_factor",
+        "simulated seconds per wall second; 0: as fast as possible",
+        minimum=0.0,
+        maximum=1000.0,
+    ),
+)
+SIMULATOR_PARAMS = (
+    model_params("ik.")  # for MoveToPose; velocity.* are the Jacobian node's
+    + DYNAMICS_PARAMS
+    + CONTROL_PARAMS
+    + SIMULATION_PARAMS
+    + PUBLISH_PARAMS
+    + MOTION_PARAMS
+    + CONTROLLER_PARAMS
+)
+PER_ARM_PREFIX = "initial_positions_of."  # + an arm's namespace, dots for slashes: the fleet's
+ARMS = ParamSpec(
+    "arms", "namespaces of the arms, relative to the node's", kind=StringList, read_only=True
+)
+FLEET_PARAMS = (
+    ARMS,
+    *(
+        dataclasses.replace(spec, read_only=True) if spec.name == "initial_positions" else spec
+        for spec in SIMULATOR_PARAMS
+        if spec.name != "publish_clock"
+    ),
+)
+PANEL_PARAMS = (
+    *model_params(),
+    ParamSpec(
+        "host",
+        "address the page is served on (127.0.0.1: this machine only; 0.0.0.0: every interface)",
+        kind=str,
+        read_only=True,
+    ),
+    ParamSpec("port", "TCP port of the page", kind=int, minimum=1, maximum=65535, read_only=True),
+)
