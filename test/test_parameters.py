@@ -73,6 +73,20 @@ def test_invalid_or_read_only_values_are_refused_and_change_nothing(
     assert plain(simulator_parameters.get(name)) == plain(before)
 
 
+def test_an_integer_is_taken_where_a_float_is_declared(simulator_parameters):
+    before = plain(simulator_parameters.get("motion.max_acceleration"))
+    assert simulator_parameters.set("publish_rate", 50).successful
+    assert simulator_parameters.get("publish_rate") == 50.0
+    assert isinstance(simulator_parameters.get("publish_rate"), float)
+    assert simulator_parameters.set("motion.max_acceleration", [8, 8, 4, 20]).successful
+    assert plain(simulator_parameters.get("motion.max_acceleration")) == [8.0, 8.0, 4.0, 20.0]
+    assert simulator_parameters.set("motion.max_acceleration", before).successful
+    assert simulator_parameters.set("publish_rate", 100.0).successful
+    refused = simulator_parameters.set("publish_rate", "fast")
+    assert not refused.successful and "DOUBLE" in refused.reason
+    assert simulator_parameters.get("publish_rate") == 100.0
+
+
 def test_motion_limits_apply_live(ros_client, simulator_parameters):
     arm = Arm(ros_client)
     arm.reset()
