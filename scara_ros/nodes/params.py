@@ -1,9 +1,12 @@
 """ROS side of the parameter schema: descriptors from ParamSpec rows, live changes, start-up.
 
-A parameter is read-only (its descriptor says so, and rclpy refuses a set) or live: a set is
-checked with the same ParamSpec as at start and then applied by the node, or refused with
-the reason and nothing changes. So every value the node reports is one it runs with and
-one that ``--params-file`` accepts.
+A parameter starts at the value the command line or the user's params files give it, else
+at the package's (``config/*.yaml``, read here rather than by rcl, which keeps the file's value
+over an override of another type), checked by its ParamSpec. It is then read-only (its
+descriptor says so, and rclpy refuses a set) or live: a set is checked with the same
+ParamSpec and then applied by the node, or refused with the reason and nothing changes. So
+every value the node reports is one it runs with and one that ``--params-file`` accepts. An
+integer is taken wherever a float is declared.
 """
 
 from __future__ import annotations
@@ -209,8 +212,18 @@ def _own_arguments(argv: Sequence[str]) -> Iterator[str]:
 
 
 _ROS_FLAGS_WITH_VALUE = frozenset(
-    ("-p", "--param", "-r", "--remap", "--params-file", "-e", "--enclave", "--log-level")
-) | {"--log-config-file"}
+    (
+        "-p",
+        "--param",
+        "-r",
+        "--remap",
+        "--params-file",
+        "-e",
+        "--enclave",
+        "--log-level",
+        "--log-config-file",
+    )
+)
 
 
 def _ros_arguments(argv: Sequence[str]) -> Iterator[tuple[str, str]]:
@@ -320,7 +333,7 @@ def run(
     program = Path(argv[0]).name
     source = sys.modules[make_node.__module__].__file__
     if asks_for_help(argv):
-        print(help_for_file(source, argv[0]))
+        print(help_for_file(source, program))
         return
     try:
         check_arguments(argv, entry_point_of(source))
