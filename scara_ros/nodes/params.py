@@ -18,7 +18,7 @@ import math
 import os
 import re
 import sys
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 import rclpy
@@ -157,58 +157,21 @@ def check_arguments(argv: Sequence[str], entry_point: str | None) -> None:
     """Refuse, with StartError, what rcl would refuse unclearly or take silently: arguments
     before ``--ros-args``, a params file that is missing or not one, a namespace or node
     name rcl refuses, a ROS_DOMAIN_ID out of range; and, with ConfigError, parameters
-    ``entry_point`` (if known) does not have (:func:`check_parameter_names`)."""
-    for argument in _own_arguments(argv):
-        raise StartError(f"unexpected argument {argument!r}: ROS arguments follow --ros-args")
+    ``entry_point`` (if known) does not have."""
+    own, ros = split_arguments(argv)
+    if own:
+        raise StartError(f"unexpected argument {own[0]!r}: ROS arguments follow --ros-args")
     files = {}
-    for flag, value in _ros_arguments(argv):
+    for flag, value in ros:
         if flag == "--params-file":
             files[value] = read_params_file(value)
         elif flag in ("-r", "--remap"):
             check_remap(value)
     check_domain_id(os.environ.get("ROS_DOMAIN_ID", ""))
     if entry_point is not None:
-        check_parameter_names(entry_point, command_line_parameters(argv), files)
-
-
-def check_parameter_names(
-    entry_point: str, by_hand: Iterable[str], files: dict[str, dict]
-) -> None:
-    """ConfigError naming a parameter set with ``-p`` that ``entry_point``'s node does not
-    have, or one in a params file (in ``/**`` or a scara node's section) that no scara_ros
-    node has: a params file may serve several nodes, each taking its own."""
-    specs = ENTRY_POINTS[entry_point][1]
-    own = {spec.name for spec in specs} | set(RCLPY_PARAMS)
-    per_arm = PER_ARM_PREFIX if any(spec.name == "arms" for spec in specs) else None
-    for name in by_hand:
-        if name not in own and not (per_arm and name.startswith(per_arm)):
-            raise ConfigError(f"{name} is not a parameter of {entry_point}{_nearest(name, own)}")
-    known = own | set(config_values())
-    known |= {spec.name for _, others in ENTRY_POINTS.values() for spec in others}
-    for path, document in files.items():
-        for section, values in (document or {}).items():
-            if section == "/**" or section.rpartition("/")[2] in ENTRY_POINTS:
-                for name in flatten(values["ros__parameters"]):
-                    if name not in known and not name.startswith(PER_ARM_PREFIX):
-                        raise ConfigError(
-                            f"{name} in {path} is not a parameter of any scara_ros node"
-                            + _nearest(name, known)
-                        )
-
-
-def _nearest(name: str, names: Iterable[str]) -> str:
-    nearest = difflib.get_close_matches(name, sorted(names), n=1)
-    return f" (did you mean {nearest[0]}?)" if nearest else ""
-
-
-def _own_arguments(argv: Sequence[str]) -> Iterator[str]:
-    """The arguments outside ``--ros-args ... [--]`` sections (not the program)."""
-    ros = False
-    for argument in argv[1:]:
-        if argument == "--ros-args" or (ros and argument == "--"):
-            ros = argument == "--ros-args"
-        elif not ros:
-            yield argument
+        check_parameter_names(entry_point, command_line_parameters(ros))
+        for path, document in files.items():
+            check_params_file_names(path, document)
 
 
 _ROS_FLAGS_WITH_VALUE = frozenset(
@@ -226,27 +189,58 @@ _ROS_FLAGS_WITH_VALUE = frozenset(
 )
 
 
-def _ros_arguments(argv: Sequence[str]) -> Iterator[tuple[str, str]]:
-    """(flag, value) of each ROS argument that takes a value."""
-    ros, flag = False, None
+def split_arguments(argv: Sequence[str]) -> tuple[list[str], list[tuple[str, str]]]:
+    """The arguments outside ``--ros-args ... [--]`` (after the program), and (flag, value)
+    of each ROS argument that takes a value."""
+    own, ros_pairs, ros, flag = [], [], False, None
     for argument in argv[1:]:
         if flag is not None:
-            yield flag, argument
+            ros_pairs.append((flag, argument))
             flag = None
         elif argument == "--ros-args" or (ros and argument == "--"):
             ros = argument == "--ros-args"
-        elif ros and argument in _ROS_FLAGS_WITH_VALUE:
+        elif not ros:
+            own.append(argument)
+        elif argument in _ROS_FLAGS_WITH_VALUE:
             flag = argument
+    return own, ros_pairs
 
 
-def command_line_parameters(argv: Sequence[str]) -> set[str]:
+def command_line_parameters(ros_pairs: Iterable[tuple[str, str]]) -> set[str]:
     """Names set with ``-p NAME:=VALUE`` for every node (no ``node:`` prefix)."""
-    names = set()
-    for flag, value in _ros_arguments(argv):
-        name = value.partition(":=")[0]
-        if flag in ("-p", "--param") and ":" not in name:
-            names.add(name)
-    return names
+    names = (value.partition(":=")[0] for flag, value in ros_pairs if flag in ("-p", "--param"))
+    return {name for name in names if ":" not in name}
+
+
+def check_parameter_names(entry_point: str, by_hand: Iterable[str]) -> None:
+    """ConfigError naming a parameter set with ``-p`` that ``entry_point``'s node lacks."""
+    specs = ENTRY_POINTS[entry_point][1]
+    own = {spec.name for spec in specs} | set(RCLPY_PARAMS)
+    per_arm = any(spec.name == "arms" for spec in specs)  # a fleet: initial_positions_of.*
+    for name in by_hand:
+        if name not in own and not (per_arm and name.startswith(PER_ARM_PREFIX)):
+            raise ConfigError(f"{name} is not a parameter of {entry_point}{_nearest(name, own)}")
+
+
+def check_params_file_names(path: str, document: dict | None) -> None:
+    """ConfigError naming a parameter of params file ``path`` (in ``/**`` or a scara node's
+    section) that no scara_ros node has: a file may serve several nodes, each taking its
+    own."""
+    known = set(config_values()) | set(RCLPY_PARAMS)
+    known |= {spec.name for _, specs in ENTRY_POINTS.values() for spec in specs}
+    for section, values in (document or {}).items():
+        if section == "/**" or section.rpartition("/")[2] in ENTRY_POINTS:
+            for name in flatten(values["ros__parameters"]):
+                if name not in known and not name.startswith(PER_ARM_PREFIX):
+                    raise ConfigError(
+                        f"{name} in {path} is not a parameter of any scara_ros node"
+                        + _nearest(name, known)
+                    )
+
+
+def _nearest(name: str, names: Iterable[str]) -> str:
+    nearest = difflib.get_close_matches(name, sorted(names), n=1)
+    return f" (did you mean {nearest[0]}?)" if nearest else ""
 
 
 def read_params_file(path: str) -> dict | None:
