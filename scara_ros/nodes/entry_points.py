@@ -15,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from scara_ros.core.params import ConfigError, ParamSpec, StringList, config_values
+from scara_ros.core.params import ConfigError, ParamSpec, StringList, config_path, config_values
 from scara_ros.nodes.schema import (
     FLEET_PARAMS,
     IK_SERVICE_PARAMS,
@@ -82,10 +82,10 @@ def parameters_text(specs: Sequence[ParamSpec]) -> str:
     """Each parameter: name, type, default (from config/), bounds, live or read-only, and
     its description."""
     try:
-        defaults, folder = config_values(), "the package's config/"
+        defaults, folder = config_values(), config_path("arm.yaml").parent
     except ConfigError as error:
         defaults, folder = {}, f"nowhere: {error}"
-    lines = [f"parameters (set with -p NAME:=VALUE; defaults from {folder}):"]
+    lines = [f"parameters (set with -p NAME:=VALUE; defaults, commented, in {folder}):"]
     for spec in specs:
         value, file = defaults.get(spec.name, ("not set", ""))
         facts = [_TYPE_NAMES.get(spec.kind, spec.kind.__name__)]
