@@ -169,6 +169,11 @@ def files(tmp_path_factory) -> Path:
             "publish_clock is not a parameter of scara_fleet_simulator",
         ),
         (
+            "scara_fleet_simulator",
+            ["--ros-args", "-p", "initial_positions_of.arm3:=[0.0, 0.5, 0.0, 0.0]"],
+            "initial_positions_of.arm3 names no arm of arms = ['arm1', 'arm2']",
+        ),
+        (
             "scara_jacobian",
             ["--ros-args", "--params-file", "{}/typo.yaml"],
             "geometry.lone in {}/typo.yaml is not a parameter of any scara_ros node",

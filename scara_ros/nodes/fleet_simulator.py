@@ -40,7 +40,7 @@ from scara_ros.nodes.arm_interface import (
 )
 from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.joint_simulator import GIL_SWITCH_INTERVAL, LiveSettings, dynamics
-from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.nodes.params import apply_live, declare, run, undeclared
 from scara_ros.nodes.schema import FLEET_PARAMS, PER_ARM_PREFIX
 
 PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # rmw_fastrtps_cpp's, read at rclpy.init
@@ -109,6 +109,8 @@ class FleetSimulatorNode(Node):
     def _initial_positions(self, names: list[str], live: LiveSettings) -> list:
         """Each arm's initial positions, checked against the joint limits."""
         given = declare(self, [initial_spec(name) for name in names])
+        if strays := undeclared(self, PER_ARM_PREFIX):
+            raise ConfigError(f"{strays[0]} names no arm of arms = {names}")
         positions = []
         for name in names:
             spec = initial_spec(name)

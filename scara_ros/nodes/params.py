@@ -92,6 +92,12 @@ def declare(node: Node, specs: Iterable[ParamSpec]) -> dict[str, ParamValue]:
     return values
 
 
+def undeclared(node: Node, prefix: str) -> list[str]:
+    """Names under ``prefix`` given to ``node`` (command line, params files) that it has not
+    declared."""
+    return [n for n in _overrides(node) if n.startswith(prefix) and not node.has_parameter(n)]
+
+
 def _overrides(node: Node) -> dict[str, Parameter]:
     """The values ``node`` was started with (command line, params files), by name: rclpy
     7.1 keeps them in ``Node._parameter_overrides``, with no public accessor."""
