@@ -322,6 +322,18 @@ def test_unknown_options_fail(elbow: str, method: str, message: str) -> None:
     assert result.reasons == (message, message)
 
 
+@pytest.mark.parametrize("count", [1, 3])  # one pose: the float path; three: the batch
+def test_a_refusal_quotes_the_request_as_sent(count: int) -> None:
+    seed = [0.5, -0.25, 0.1, 7.0]
+    for yaw, shown in ((3.49, "3.49"), (-1e15, "-1000000000000000.0")):  # both beyond pi
+        position = np.tile([math.nan, 0.2, 0.6], (count, 1))
+        result = solve_ik(ARM, position, yaw, seed=np.tile(seed, (count, 1)))
+        expected = f"target [nan, 0.2, 0.6] m, yaw {shown} rad or seed {seed} is not finite"
+        assert result.reasons == (expected,) * count
+    far = solve_ik(ARM, np.tile([0.8, 0.0, ARM.z_max + 0.0123], (count, 1)), 3.49)
+    assert all(f"target z = {ARM.z_max + 0.0123:.6g} m" in reason for reason in far.reasons)
+
+
 def test_failures_leave_the_good_rows_alone() -> None:
     position = np.array([[0.8, 0.0, 0.6], [2.0, 0.0, 0.6], [0.7, 0.2, 0.6]])
     result = solve_ik(ARM, position, 0.0)
@@ -406,6 +418,24 @@ def mixed_requests(
     return position, yaw, seed
 
 
+NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*(?:e[-+]?\d+)?|inf|nan)")
+
+
+def assert_reasons_agree(one_by_one: tuple[str, ...], batch: tuple[str, ...]) -> None:
+    """The two paths' reasons are equal, but for the joint values that a joint-limit reason
+    quotes: those come from atan2 and acos, which libm (one pose) and numpy's SIMD kernels
+    (the batch) may round an ulp apart, so they must agree to the >= 4 digits shown. The rest
+    is exact on both paths: the request's values as sent, its radius (IEEE +, * and sqrt,
+    correctly rounded in either) and the configuration's limits."""
+    for one, other in zip(one_by_one, batch, strict=True):
+        if "elbow: joint" not in one:
+            assert one == other
+            continue
+        assert NUMBER.split(one) == NUMBER.split(other), (one, other)
+        for a, b in zip(NUMBER.findall(one), NUMBER.findall(other), strict=True):
+            assert math.isclose(float(a), float(b), rel_tol=1e-3), (one, other)
+
+
 def solve_one_by_one(model: ScaraModel, position, yaw, seed, elbow: str, method: str):
     """solve_ik per pose, alternating the node's (1, 3) / (1,) / (1, 4) arrays and the
     (3,) / () / (4,) shapes of a loop over a batch; q (N, 4), success (N,), reasons."""
@@ -430,8 +460,11 @@ def test_one_pose_path_agrees_with_the_batch_path(model: ScaraModel, seed: int) 
             for seed_q in (None, start):
                 batch = solve_ik(model, position, yaw, elbow, method, seed_q)
                 q, success, reasons = solve_one_by_one(model, position, yaw, seed_q, elbow, method)
+                # whether a pose succeeds is decided by comparisons of values that agree to a
+                # few ulp (and exactly for reach and stroke): these can differ only for a joint
+                # value within a few ulp of a limit, which these uniform draws never give
                 assert success.tolist() == batch.success.tolist()
-                assert reasons == batch.reasons
+                assert_reasons_agree(reasons, batch.reasons)
                 np.testing.assert_allclose(q, batch.q, rtol=0, atol=1e-12)
                 seen += reasons
     assert "" in seen and any("is not one of" in reason for reason in seen)
@@ -446,8 +479,11 @@ def test_float_primitives_match_the_array_primitives() -> None:
         [SPECIAL_VALUES, [0.5, -0.5, 1.5, 2.5, -2.5, 1.0, -1.0], rng.uniform(-9.0, 9.0, 40)]
     )
     other = rng.permutation(values)
+    finite = np.where(np.isfinite(values), values, 0.0)
     arguments = {
         "sqrt": (np.abs(values),),
+        "sin": (finite,),  # the formulas pass them finite values
+        "cos": (finite,),
         "arccos": (np.clip(values, -1.0, 1.0),),  # the domain the formulas give it
         "arctan2": (values, other),
         "rint": (values,),
@@ -462,9 +498,9 @@ def test_float_primitives_match_the_array_primitives() -> None:
             expected = getattr(ARRAY_PRIMITIVES, name)(*args)
             rows = zip(*(np.broadcast_to(a, values.shape).tolist() for a in args), strict=True)
             got = np.array([getattr(FLOAT_PRIMITIVES, name)(*row) for row in rows])
-            if name in ("arccos", "arctan2"):  # numpy's own SIMD code vs libm: a few ulp
-                np.testing.assert_allclose(got, expected, rtol=1e-15, atol=0, err_msg=name)
-            else:
+            if name in ("sin", "cos", "arccos", "arctan2"):  # numpy's SIMD code vs libm
+                np.testing.assert_allclose(got, expected, rtol=1e-15, atol=1e-300, err_msg=name)
+            else:  # correctly rounded (sqrt) or exact (the rest): the same bits in any kernel
                 np.testing.assert_array_equal(got.astype(expected.dtype), expected, name)
 
 

@@ -77,11 +77,15 @@ class Primitives:
     Each formula is written once against these: :data:`FLOAT_PRIMITIVES` run it on Python
     floats (one pose, free of numpy's per-call overhead), :data:`ARRAY_PRIMITIVES` on (N,)
     numpy arrays (a batch). Both propagate NaN and infinities as numpy does, so both paths
-    give the same results; only sqrt and arccos outside their domain would raise on floats,
-    and the formulas pass them non-negative or clipped values. Angles are in rad.
+    give the same results up to the rounding of the transcendental functions (libm and
+    numpy's SIMD kernels may round them an ulp apart); only sqrt and arccos outside their
+    domain and sin and cos of an infinity would raise on floats, and the formulas pass them
+    non-negative, clipped or finite values. Angles are in rad.
     """
 
     sqrt: Callable[[Scalar], Scalar]
+    sin: Callable[[Scalar], Scalar]
+    cos: Callable[[Scalar], Scalar]
     arccos: Callable[[Scalar], Scalar]
     arctan2: Callable[[Scalar, Scalar], Scalar]
     rint: Callable[[Scalar], Scalar]  # nearest whole number, halves to even
@@ -129,6 +133,8 @@ def _array_apply_where(
 
 FLOAT_PRIMITIVES = Primitives(
     math.sqrt,
+    math.sin,
+    math.cos,
     math.acos,
     math.atan2,
     _float_rint,
@@ -141,6 +147,8 @@ FLOAT_PRIMITIVES = Primitives(
 )
 ARRAY_PRIMITIVES = Primitives(
     np.sqrt,
+    np.sin,
+    np.cos,
     np.arccos,
     np.arctan2,
     np.rint,
@@ -257,7 +265,8 @@ class _Target:
     x: Scalar  # m
     y: Scalar  # m
     z: Scalar  # m
-    yaw: Scalar  # rad
+    yaw: Scalar  # rad, as requested: what a refusal quotes
+    wrist_yaw: Scalar  # rad, the yaw moved into [-pi, pi] where it was beyond: what q4 uses
     seed: Sequence[Scalar] | None  # seed joints (q1, q2, d3, q4), None for zero
     r2: Scalar  # squared distance from the joint-1 axis (m^2)
     c2: Scalar  # cos q2 by the cosine law (eqs. 17 and 26), clipped into [-1, 1]
@@ -329,8 +338,6 @@ def solve_ik(
             np.full((count, 4), np.nan), np.zeros(count, bool), (option_error,) * count
         )
     with np.errstate(invalid="ignore", over="ignore"):  # as the float path: NaN and inf fail
-        beyond = np.isfinite(yaw) & (np.abs(yaw) > np.pi)  # exact on the circle: as below
-        yaw = np.where(beyond, np.arctan2(np.sin(yaw), np.cos(yaw)), yaw)
         return _solve_batch(model, target, yaw, seed, elbow, method)
 
 
@@ -350,10 +357,6 @@ def solve_ik_pose(
     option_error = _option_error(elbow, method)
     if option_error:
         return None, option_error
-    if math.isfinite(yaw) and abs(yaw) > math.pi:
-        # sin and cos reduce a huge yaw exactly; fmod by the float 2 pi would not (its error
-        # of 2.4e-16 rad grows with the number of turns: 0.04 rad at 1e15 rad)
-        yaw = math.atan2(math.sin(yaw), math.cos(yaw))
     seed = None if seed is None else list(seed)
     target = _planar_target(FLOAT_PRIMITIVES, model, *position, yaw, seed)
     solution = _solve(FLOAT_PRIMITIVES, model, target, elbow, method)
@@ -441,7 +444,19 @@ def _planar_target(
     c2 = ops.clip((r2 - (model.l1**2 + model.l2**2)) * (0.5 / (model.l1 * model.l2)), -1.0, 1.0)
     s2 = ops.sqrt((1.0 - c2) * (1.0 + c2))  # 1 - c2^2 would lose digits near c2 = +-1
     d3 = (model.d1 - model.d4) - z
-    return _Target(x, y, z, yaw, seed, r2, c2, ops.arccos(c2), s2, d3)
+    wrist_yaw = _yaw_on_the_circle(ops, yaw)
+    return _Target(x, y, z, yaw, wrist_yaw, seed, r2, c2, ops.arccos(c2), s2, d3)
+
+
+def _yaw_on_the_circle(ops: Primitives, yaw: Scalar) -> Scalar:
+    """``yaw`` (rad) moved into [-pi, pi] where it is finite and beyond, else unchanged.
+
+    sin and cos reduce a huge yaw exactly; fmod by the float 2 pi would not (its error of
+    2.4e-16 rad grows with the number of turns: 0.04 rad at 1e15 rad).
+    """
+    beyond = ops.isfinite(yaw) & (abs(yaw) > math.pi)
+    finite = ops.where(beyond, yaw, 0.0)  # sin and cos of an infinity raise on floats
+    return ops.where(beyond, ops.arctan2(ops.sin(finite), ops.cos(finite)), yaw)
 
 
 def _solve(
@@ -477,7 +492,7 @@ def _branch(
     l2s2 = target.s2 * (model.l2 if right else -model.l2)  # l2 sin q2
     q1 = _JOINT1_BY_METHOD[method](ops, model, target, l2s2)
     q1 = _nearest_turn_in_limits(ops, model, 0, q1, target.reference(0))
-    q4 = _nearest_turn_in_limits(ops, model, 3, q1 + q2 - target.yaw, target.reference(3))
+    q4 = _nearest_turn_in_limits(ops, model, 3, q1 + q2 - target.wrist_yaw, target.reference(3))
     return _Branch(q1, q2, target.d3, q4)
 
 
@@ -545,7 +560,7 @@ def _squared_distance(branch: _Branch, seed: Sequence[Scalar] | None) -> Scalar:
 
 
 def _pose_inputs(target: _Target) -> list[Scalar]:
-    """(x, y, z, yaw, seed q1 .. q4) of the target, zeros for a missing seed."""
+    """(x, y, z, yaw, seed q1 .. q4) of the target as requested, zeros for a missing seed."""
     seed = (0.0,) * 4 if target.seed is None else target.seed
     return [target.x, target.y, target.z, target.yaw, *seed]
 
