@@ -14,7 +14,7 @@ CONTROL_MSGS_SOURCES := $(wildcard $(CONTROL_MSGS)/CMakeLists.txt $(CONTROL_MSGS
 	$(CONTROL_MSGS)/*/*.msg $(CONTROL_MSGS)/*/*.srv $(CONTROL_MSGS)/*/*.action \
 	scara_interfaces/cmake/*.cmake)
 
-.PHONY: setup test lint browser demo bench clean
+.PHONY: setup test test-core lint browser demo bench clean
 setup: $(VENV)/.scara_ros
 
 $(VENV)/.requirements: requirements.txt requirements-dev.txt
@@ -53,8 +53,15 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
+# everything, then the pure core again on numpy's baseline SIMD kernels (test/cpu_features.py):
+# a test that needs one kernel's rounding fails wherever numpy has a second kernel
 test: setup lint browser
 	$(BIN)/python -m pytest
+	$(BIN)/python test/cpu_features.py -m core -q -p no:cacheprovider
+
+# the pure core: no processes, DDS or browser (the core marker, about a minute)
+test-core: setup
+	$(BIN)/python -m pytest -m "core and not slow"
 
 # Debian's Chromium for the panel's browser tests, where apt can install it (else they skip)
 browser:

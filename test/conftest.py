@@ -19,6 +19,27 @@ from scara_ros.dds import isolate_dds
 isolate_dds()  # before any rclpy context: LOCALHOST discovery, a domain of this run's own
 
 BIN = Path(sys.executable).parent
+KINDS = ("core", "ros", "browser")  # markers of setup.cfg: each test module declares one
+
+
+class KindedModule(pytest.Module):
+    """A test module that fails collection unless its ``pytestmark`` names one kind."""
+
+    def collect(self):
+        marks = self.obj.__dict__.get("pytestmark", [])
+        names = [mark.name for mark in (marks if isinstance(marks, list) else [marks])]
+        kinds = [name for name in names if name in KINDS]
+        if len(kinds) != 1:
+            declared = ", ".join(kinds) or "no kind"
+            raise self.CollectError(
+                f"{self.path.name} declares {declared}: give it a module-level pytestmark"
+                f" with one of pytest.mark.{', pytest.mark.'.join(KINDS)} (setup.cfg)"
+            )
+        return super().collect()
+
+
+def pytest_pycollect_makemodule(module_path: Path, parent) -> pytest.Module:
+    return KindedModule.from_parent(parent, path=module_path)
 
 
 class NodeProcess:

@@ -23,6 +23,8 @@ from scara_ros.core.kinematics import forward
 from scara_ros.core.model import JOINT_NAMES, load_model
 from scara_ros.core.params import config_path, load_params_file
 
+pytestmark = pytest.mark.ros
+
 MODEL = load_model()
 INITIAL = load_params_file(config_path("simulator.yaml"))["initial_positions"]
 ROOT = Path(__file__).resolve().parents[1]

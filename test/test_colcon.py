@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.ros
+
 ROOT = Path(__file__).resolve().parents[1]
 PREFIX = sys.prefix  # where the ROS 2 wheels put ament_cmake and the message packages
 

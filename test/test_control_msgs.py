@@ -14,6 +14,8 @@ from pathlib import Path
 import pytest
 from control_msgs.msg import JointTrajectoryControllerState
 
+pytestmark = pytest.mark.ros
+
 UPSTREAM = {
     "action/FollowJointTrajectory": {
         "FollowJointTrajectory": (

@@ -19,6 +19,8 @@ from scara_ros.core.planner import plan_move
 from scara_ros.core.sample import JointSample
 from scara_ros.core.simulation import ArmSimulation, SimulationSettings
 
+pytestmark = pytest.mark.core
+
 VALUES = load_params_file(config_path("simulator.yaml")) | load_params_file(
     config_path("dynamics.yaml")
 )

@@ -16,6 +16,8 @@ import pytest
 from scara_ros.core.params import config_path
 from scara_ros.dds import FLEET_PROFILE, PROFILE, PROFILES_FILE_VAR, use_scara_profile
 
+pytestmark = pytest.mark.ros
+
 PUBLISH_ONCE = """
 import rclpy
 from std_msgs.msg import String

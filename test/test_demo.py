@@ -18,6 +18,8 @@ from scara_ros.demo import cycle
 from scara_ros.processes import NODES
 from scara_ros.recording import message_definition
 
+pytestmark = pytest.mark.ros
+
 DEMO_TIMEOUT_SEC = 60.0
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

@@ -34,6 +34,8 @@ from scara_ros.core.model import load_model
 from scara_ros.core.params import ConfigError, config_path, load_params_file
 from scara_ros.core.sample import JointSample
 
+pytestmark = pytest.mark.core
+
 VALUES = load_params_file(config_path("dynamics.yaml"))
 LINKS = (0.5334, 0.5334)  # m, any positive lengths do for these tests
 SCARA = ScaraDynamics.from_params(VALUES, LINKS)

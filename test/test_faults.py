@@ -16,6 +16,8 @@ from std_srvs.srv import Trigger
 from scara_interfaces.action import MoveJoints
 from scara_ros.client import spin_until_done
 
+pytestmark = pytest.mark.ros
+
 TARGET = [1.5, 1.8, 0.25, 2.0]  # rad, rad, m, rad: a move of several seconds at this scaling
 SCALING = 0.3
 # s without the Jacobian node. Restarted sooner than about a second after a SIGKILL, the new

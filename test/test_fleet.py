@@ -18,6 +18,8 @@ from scara_ros.core.motion import MotionSource
 from scara_ros.core.outcome import ErrorCode
 from scara_ros.core.simulation import ArmSimulation
 
+pytestmark = pytest.mark.core
+
 MODEL = load_dynamics()
 STEPS = 10  # physics steps per tick, as the simulator's 1 kHz / 100 Hz
 HOME = np.array(SETTINGS.initial_positions)
@@ -60,7 +62,9 @@ def largest_difference(count: int, moving: int, settings=SETTINGS, ticks: int = 
 @pytest.mark.parametrize("integrator", sorted(FLOAT_STEPS))
 def test_every_arm_of_a_fleet_steps_as_the_single_arm_simulator(integrator) -> None:
     settings = dataclasses.replace(SETTINGS, integrator=integrator)
-    assert largest_difference(5, 3, settings) == 0.0  # to the bit: the same code, compiled
+    # to the bit: the single arm's Python float code, compiled by numba without fast-math or
+    # SVML, calling the same libm in the same process (numpy's kernels play no part)
+    assert largest_difference(5, 3, settings) == 0.0
 
 
 def test_a_hundred_moving_arms_step_as_the_single_arm_to_the_bit() -> None:

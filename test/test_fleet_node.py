@@ -21,6 +21,8 @@ from scara_ros.client import spin_until_done
 from scara_ros.core.params import config_path, load_params_file
 from scara_ros.dds import LATCHED
 
+pytestmark = pytest.mark.ros
+
 ARMS = [f"cell{1 + i // 5}/arm{1 + i % 5}" for i in range(10)]  # cell1/arm1 .. cell2/arm5
 HOME = load_params_file(config_path("simulator.yaml"))["initial_positions"]
 OWN_HOME = [0.5, 0.3, 0.05, 0.2]  # cell2/arm2's own initial positions

@@ -44,6 +44,8 @@ from scara_ros.core.model import JOINT_NAMES, joint_errors, load_model
 from scara_ros.core.params import config_path, load_params_file
 from scara_ros.core.planner import MODES
 
+pytestmark = pytest.mark.ros
+
 MODEL = load_model()
 TAG = "hostile"  # frame_id of every message this test publishes
 HUGE = (1e300, -1e300, sys.float_info.max, -sys.float_info.max)
@@ -294,6 +296,7 @@ def assert_ik_answer_correct(request: SolveIK.Request, q: np.ndarray) -> None:
 @given(request=ik_requests)
 def test_ik_answers_correctly_or_refuses_with_a_reason(rig, request):
     response = rig.call(SolveIK, "/scara/solve_ik", request)
+    # exact: the node and solve_ik of one pose run the same Python float code (solve_ik_pose)
     assert response.success == core_solves(request), response.message
     if response.success:
         assert_ik_answer_correct(request, np.array(response.solution.position))

@@ -22,6 +22,8 @@ from scara_interfaces.srv import SolveIK
 from scara_ros.client import spin_until_done
 from scara_ros.core.model import JOINT_NAMES, load_model
 
+pytestmark = pytest.mark.ros
+
 MODEL = load_model()
 PERIOD = 0.01  # s: joint_states at the default 100 Hz
 SCHEDULING_NOISE = 0.03  # s: what a busy 2-core machine adds to a gap between two messages

@@ -24,10 +24,13 @@ from conftest import NodeProcess
 from scara_ros.core.kinematics import forward
 from scara_ros.core.model import load_model
 
-pytestmark = pytest.mark.skipif(
-    os.geteuid() != 0 or shutil.which("ip") is None or shutil.which("unshare") is None,
-    reason="network namespaces need root, iproute2 and util-linux",
-)
+pytestmark = [
+    pytest.mark.ros,
+    pytest.mark.skipif(
+        os.geteuid() != 0 or shutil.which("ip") is None or shutil.which("unshare") is None,
+        reason="network namespaces need root, iproute2 and util-linux",
+    ),
+]
 
 MODEL = load_model()
 DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # unique per run: names the namespaces and subnet

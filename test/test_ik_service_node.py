@@ -13,6 +13,8 @@ from scara_interfaces.srv import SolveFK, SolveIK
 from scara_ros.core.kinematics import forward
 from scara_ros.core.model import JOINT_NAMES, load_model
 
+pytestmark = pytest.mark.ros
+
 MODEL = load_model()
 
 

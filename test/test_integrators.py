@@ -16,6 +16,8 @@ from scara_ros.core.integrators import (
 from scara_ros.core.linear_model import CHAPTER_MODEL
 from scara_ros.core.params import ConfigError
 
+pytestmark = pytest.mark.core
+
 METHODS = tuple(STEPPERS)
 # Bound on the max-norm error over e1..e4 on [0, 1 s] at h = 1/128 s: about 3x what each
 # stepper gave when the test was written (6e-7, 1.8e-6, 5.6e-6, 4e-13, 5.7e-4).

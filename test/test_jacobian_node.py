@@ -21,6 +21,8 @@ from scara_ros.core.kinematics import (
 )
 from scara_ros.core.model import JOINT_NAMES, load_model
 
+pytestmark = pytest.mark.ros
+
 MODEL = load_model()
 Q = np.array([0.4, 1.1, 0.12, -0.7])
 QD = np.array([0.2, -0.3, 0.05, 0.6])

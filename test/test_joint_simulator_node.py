@@ -16,6 +16,8 @@ from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.params import config_path, load_params_file
 from scara_ros.dds import LATCHED
 
+pytestmark = pytest.mark.ros
+
 SETTINGS = load_params_file(config_path("simulator.yaml"))
 INITIAL, DT = SETTINGS["initial_positions"], SETTINGS["dt"]
 RATE = 200.0

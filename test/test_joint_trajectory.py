@@ -19,6 +19,8 @@ from scara_ros.core.model import load_model
 from scara_ros.core.outcome import ErrorCode
 from scara_ros.core.sample import JointSample
 
+pytestmark = pytest.mark.core
+
 MODEL = load_model()
 START = JointSample(np.array([0.1, 0.6, 0.05, 0.0]), np.array([0.2, -0.1, 0.0, 0.3]), np.zeros(4))
 TIMES = np.array([0.5, 1.0, 1.6])

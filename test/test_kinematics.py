@@ -35,6 +35,8 @@ from scara_ros.core.kinematics import (
 from scara_ros.core.model import ScaraModel, load_model
 from scara_ros.core.params import config_path, load_params_file
 
+pytestmark = pytest.mark.core
+
 ARM = load_model()
 BRANCHES = [("right", 1.0), ("left", -1.0)]
 POSE_TOLERANCE = 1e-9  # m and rad
@@ -209,6 +211,8 @@ def test_geometric_and_algebraic_methods_agree(l1: float, l2: float, seed: int) 
     for elbow in ELBOWS:
         geometric = solve_ik(model, position, yaw, elbow=elbow, method="geometric")
         algebraic = solve_ik(model, position, yaw, elbow=elbow, method="algebraic")
+        # all True, not a rounding race: q1 spans a whole turn here, q4 more, so every pose
+        # made by FK within the limits is solved by either method
         assert (geometric.success == algebraic.success).all()
         gap = wrap_angle(geometric.q - algebraic.q)[geometric.success]
         assert np.abs(gap).max() <= 1e-9
@@ -356,7 +360,7 @@ def test_empty_elbow_picks_the_branch_nearest_the_seed(seed: int) -> None:
     nearest = np.argmin(distance, axis=0)
     expected = np.where(nearest[:, None] == 0, options[0].q, options[1].q)
     ok = np.isfinite(distance.min(axis=0))
-    assert (chosen.success == ok).all()
+    assert (chosen.success == ok).all()  # exact: the same numpy calls on the same 500 rows
     np.testing.assert_allclose(chosen.q[ok], expected[ok], atol=1e-12)
 
 
@@ -644,6 +648,7 @@ def test_damping_grows_from_zero_at_the_threshold_to_its_maximum_at_the_singular
     assert np.all(np.diff(damping) <= 0.0)
     above = manipulability(ARM, q) >= ARM.manipulability_threshold
     assert np.all(damping[above] == 0.0) and np.all(damping[~above] > 0.0)
+    # exact: for doubles w, w0 > 0, fl(w / w0) < 1 exactly when w < w0 (rounding is monotone)
     assert (damping > 0.0).tolist() == is_singular(ARM, q).tolist()
 
 

@@ -16,6 +16,8 @@ from scara_interfaces.action import MoveJoints
 from scara_ros.client import spin_until_done
 from scara_ros.processes import NODES
 
+pytestmark = pytest.mark.ros
+
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 @pytest.mark.parametrize("entry_point", NODES)

@@ -17,6 +17,8 @@ from scara_ros.core.linear_model import (
     printed_closed_form,
 )
 
+pytestmark = pytest.mark.core
+
 REGIMES = {
     "underdamped": DampedJoint(0.214, 0.173, 0.0265),
     "overdamped": DampedJoint(0.3610**2, 0.0438**2, 0.0967**2),

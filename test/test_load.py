@@ -23,6 +23,8 @@ from scara_ros.client import spin_until_done
 from scara_ros.core.kinematics import forward
 from scara_ros.core.model import load_model
 
+pytestmark = pytest.mark.ros
+
 MODEL = load_model()
 CLIENTS = 8
 WARM_UP_CALLS = 300

@@ -22,6 +22,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from scara_interfaces.action import MoveJoints
 from scara_ros.dds import LATCHED
 
+pytestmark = pytest.mark.ros
+
 TRIGGER = Path(tempfile.mkdtemp()) / "inject"
 
 

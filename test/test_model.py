@@ -21,6 +21,8 @@ from scara_ros.core.model import (
 )
 from scara_ros.core.params import ConfigError, config_path, load_params_file
 
+pytestmark = pytest.mark.core
+
 CONFIG = config_path("arm.yaml")
 
 
@@ -198,7 +200,7 @@ def test_limit_checks_agree_with_plain_comparisons(rows: list[tuple[float, ...]]
         )
         for row in rows
     ]
-    assert within_limits(model, q).tolist() == inside
+    assert within_limits(model, q).tolist() == inside  # comparisons: exact in any kernel
     errors = joint_errors(model, q)
     assert [error == "" for error in errors] == inside
     for row, error in zip(rows, errors, strict=True):
@@ -217,4 +219,5 @@ def test_one_row_is_checked_as_in_a_batch(rows: list[tuple[float, ...]]) -> None
     model = load_model()
     single = [joint_errors(model, [row]) for row in rows]  # one row: the float path
     assert all(len(errors) == 1 for errors in single)
+    # exact: both paths compare the values and format them as given, no arithmetic
     assert [errors[0] for errors in single] == joint_errors(model, np.array(rows))

@@ -17,6 +17,8 @@ from scara_ros.core.kinematics import forward
 from scara_ros.core.model import JOINT_NAMES, load_model
 from scara_ros.core.params import config_path, load_params_file
 
+pytestmark = pytest.mark.ros
+
 MODEL = load_model()
 TOLERANCE = load_params_file(config_path("motion.yaml"))["motion.goal_tolerance"]
 MOVING = 0.02  # rad/s or m/s: a joint faster than this is moving

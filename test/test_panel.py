@@ -20,9 +20,12 @@ from scara_ros.core.kinematics import forward, solve_ik
 from scara_ros.core.model import load_model
 
 CHROMIUM = shutil.which("chromium")
-pytestmark = pytest.mark.skipif(
-    CHROMIUM is None, reason="no Chromium: make setup installs Debian's chromium where apt can"
-)
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(
+        CHROMIUM is None, reason="no Chromium: make setup installs Debian's chromium where apt can"
+    ),
+]
 MODEL = load_model()
 SCREENSHOT = Path(__file__).resolve().parents[1] / "out" / "panel.png"
 TARGET = (0.6, 0.3, 0.6, 0.0)  # x, y, z (m), yaw (rad): reachable

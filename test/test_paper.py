@@ -9,6 +9,8 @@ import pytest
 from scara_ros import paper
 from scara_ros.core.integrators import STEPPERS
 
+pytestmark = pytest.mark.core
+
 METHODS = {"rkam", "rkgm1", "rkgm2", "rk4", "euler"}
 ROW_KEYS = {"t", "closed_form", "numeric", "error"}
 

@@ -22,6 +22,8 @@ from scara_interfaces.srv import SolveIK
 from scara_ros.client import spin_until_done
 from scara_ros.core.model import load_model
 
+pytestmark = pytest.mark.ros
+
 MODEL = load_model()
 STARTUP_SEC = 20.0  # s: a node starting on a busy 2-core machine, with discovery
 

@@ -19,6 +19,8 @@ from conftest import BIN, NodeProcess
 
 from scara_ros.keystore import CAS, ENCLAVES
 
+pytestmark = pytest.mark.ros
+
 NO_SECURITY_LIBRARIES = "doesn't have the security libraries"
 DISCOVERY = "15"  # s: --timeout of the authorised clients
 REFUSED = "3"  # s: --timeout of the unauthorised ones, which must never get through

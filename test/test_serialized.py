@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
@@ -9,6 +10,8 @@ from sensor_msgs.msg import JointState
 
 from scara_ros.core.names import JOINT_NAMES
 from scara_ros.nodes.serialized import SerializedJointState
+
+pytestmark = pytest.mark.core
 
 FLOATS = st.lists(st.floats(allow_nan=False), min_size=4, max_size=4)
 STAMPS = st.integers(min_value=0, max_value=2**31 * 1_000_000_000 - 1)

@@ -19,6 +19,8 @@ from scara_ros.core.params import ConfigError, config_path, load_params_file
 from scara_ros.core.sample import JointSample
 from scara_ros.core.simulation import ArmSimulation, SimulationSettings, energy
 
+pytestmark = pytest.mark.core
+
 VALUES = load_params_file(config_path("simulator.yaml")) | load_params_file(
     config_path("dynamics.yaml")
 )
@@ -162,7 +164,7 @@ def test_a_held_arm_at_its_fixed_point_skips_steps_with_the_same_result(integrat
         held.advance(10)
     assert held.at_fixed_point == 10
     direct.loop.run(10 * batches, direct.settings.dt)
-    assert held.state == direct.state
+    assert held.state == direct.state  # exact: the same float code from a state it keeps
     assert held.time == pytest.approx(batches * 10 * held.settings.dt)
     held.command([0.3, 0.9, 0.2, -0.4])  # a new reference: stepping again
     held.advance(10)

@@ -30,6 +30,8 @@ from scara_ros.core.planner import (
 from scara_ros.core.sample import JointSample
 from scara_ros.core.velocity_follower import VelocityFollower
 
+pytestmark = pytest.mark.core
+
 LIMITS = load_motion_limits()
 MODEL = LIMITS.model
 VALUES = load_params_file(config_path("motion.yaml"))
@@ -395,6 +397,7 @@ def test_waypoints_are_passed_with_their_velocities_on_time_or_reported_late(
     for index, segment in enumerate(plan.segments):
         _, velocity, acceleration = segment.final_state
         estimated = (tuple(velocities[index]), tuple(accelerations[index]))
+        # exact: the planner's own waypoint_states call on the same values; IEEE arithmetic only
         assert (velocity, acceleration) in (estimated, ((0.0,) * 4, (0.0,) * 4))
         passed = JointSample(waypoints[index], np.array(velocity), np.array(acceleration))
         assert_state(plan.sample(segment.end_time), passed, RUCKIG_PRECISION)

@@ -21,6 +21,8 @@ from scara_ros.client import spin_until_done
 from scara_ros.core.model import JOINT_NAMES
 from scara_ros.dds import LATCHED
 
+pytestmark = pytest.mark.ros
+
 CONTROLLER = "/scara_arm_controller"
 Result = FollowJointTrajectory.Result
 START = np.array([0.0, 0.5, 0.0, 0.0])  # the configured initial positions

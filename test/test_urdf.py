@@ -16,6 +16,8 @@ from scara_ros.core.model import JOINT_NAMES, load_model
 from scara_ros.core.params import config_path, load_params_file
 from scara_ros.core.urdf import installed_urdf
 
+pytestmark = pytest.mark.core
+
 URDF = Path(__file__).resolve().parents[1] / "urdf" / "adept_three.urdf"
 MODEL = load_model()
 
@@ -81,6 +83,7 @@ FRICTION = np.array(DYNAMICS.viscous_friction)
 
 
 def test_the_installed_urdf_is_the_one_made_from_the_configuration():
+    # exact: config values through IEEE + - / only (no libm, no numpy kernels), as repr
     assert URDF.read_text() == installed_urdf()  # regenerate: python -m scara_ros.core.urdf
 
 
