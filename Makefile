@@ -53,15 +53,17 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-# everything, then the pure core again on numpy's baseline SIMD kernels (test/cpu_features.py):
-# a test that needs one kernel's rounding fails wherever numpy has a second kernel
+# the pure core (no processes, DDS or browser) but its slow tests: about a minute
+CORE := -m "core and not slow"
+
+# everything, then the core again on numpy's baseline SIMD kernels (test/cpu_features.py): a
+# test that needs one kernel's rounding fails wherever numpy has a second kernel
 test: setup lint browser
 	$(BIN)/python -m pytest
-	$(BIN)/python test/cpu_features.py -m core -q -p no:cacheprovider
+	$(BIN)/python test/cpu_features.py $(CORE) -q -p no:cacheprovider
 
-# the pure core: no processes, DDS or browser (the core marker, about a minute)
 test-core: setup
-	$(BIN)/python -m pytest -m "core and not slow"
+	$(BIN)/python -m pytest $(CORE)
 
 # Debian's Chromium for the panel's browser tests, where apt can install it (else they skip)
 browser:

@@ -59,6 +59,7 @@ def largest_difference(count: int, moving: int, settings=SETTINGS, ticks: int = 
     return worst
 
 
+@pytest.mark.slow  # about a minute: the single arms step in Python floats
 @pytest.mark.parametrize("integrator", sorted(FLOAT_STEPS))
 def test_every_arm_of_a_fleet_steps_as_the_single_arm_simulator(integrator) -> None:
     settings = dataclasses.replace(SETTINGS, integrator=integrator)
@@ -67,6 +68,7 @@ def test_every_arm_of_a_fleet_steps_as_the_single_arm_simulator(integrator) -> N
     assert largest_difference(5, 3, settings) == 0.0
 
 
+@pytest.mark.slow
 def test_a_hundred_moving_arms_step_as_the_single_arm_to_the_bit() -> None:
     assert largest_difference(100, 100, ticks=40) == 0.0
 
