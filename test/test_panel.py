@@ -158,6 +158,10 @@ def test_bad_input_from_the_page_is_refused_by_the_server(page, arm):
     page.fill("#q2", "9")
     page.click("#sequential")
     page.wait_for_function("document.getElementById('message').textContent.includes('joint2')")
+    jog = "{op: 'jog', kind: 'joint', axis: 2.7, speed: 0.1}"  # not a joint: not jogged as 2
+    page.evaluate(f"window.panel.socket.send(JSON.stringify({jog}))")
+    refusal = "joint axis 2.7 must be 0 to 3"
+    page.wait_for_function(f"document.getElementById('message').textContent.includes('{refusal}')")
 
 
 def test_stop_brakes_the_arm(page, arm):

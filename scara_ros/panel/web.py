@@ -246,11 +246,14 @@ async def stop(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[str,
 
 async def jog(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[str, Any]:
     """One velocity command (the page repeats it while a jog button is held)."""
-    axis = int(number(command, "axis"))
-    speed = number(command, "speed")
-    if command.get("kind") == "joint":
-        if not 0 <= axis < 4:
-            raise RefusedError(f"joint axis {axis} must be 0 to 3")
+    axis, speed = number(command, "axis"), number(command, "speed")
+    joint = command.get("kind") == "joint"
+    if axis not in range(4):  # a whole number 0 to 3: 2.7 is refused, not jogged as 2
+        axes = "joint axis" if joint else "cartesian axis"
+        bounds = "0 to 3" if joint else "0 (x) to 3 (yaw)"
+        raise RefusedError(f"{axes} {command['axis']!r} must be {bounds}")
+    axis = int(axis)
+    if joint:
         limit = float(model.max_velocity[axis])
         if abs(speed) > limit:
             raise RefusedError(f"{JOINT_NAMES[axis]} speed {speed} is beyond its limit {limit:g}")
@@ -258,8 +261,6 @@ async def jog(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[str, 
         velocity[axis] = speed
         bridge.publish_joint_velocity(velocity)
     else:
-        if not 0 <= axis < 4:
-            raise RefusedError(f"cartesian axis {axis} must be 0 (x) to 3 (yaw)")
         linear = [0.0, 0.0, 0.0]
         if axis < 3:
             linear[axis] = speed
