@@ -14,7 +14,7 @@ CONTROL_MSGS_SOURCES := $(wildcard $(CONTROL_MSGS)/CMakeLists.txt $(CONTROL_MSGS
 	$(CONTROL_MSGS)/*/*.msg $(CONTROL_MSGS)/*/*.srv $(CONTROL_MSGS)/*/*.action \
 	scara_interfaces/cmake/*.cmake)
 
-.PHONY: setup test lint browser demo docs bench clean
+.PHONY: setup test test-core lint browser demo docs bench clean
 setup: $(VENV)/.scara_ros
 
 $(VENV)/.requirements: requirements.txt requirements-dev.txt
@@ -53,8 +53,17 @@ lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
+# the pure core (no processes, DDS or browser) but its slow tests: about a minute
+CORE := -m "core and not slow"
+
+# everything, then the core again on numpy's baseline SIMD kernels (test/cpu_features.py): a
+# test that needs one kernel's rounding fails wherever numpy has a second kernel
 test: setup lint browser
 	$(BIN)/python -m pytest
+	$(BIN)/python test/cpu_features.py $(CORE) -q -p no:cacheprovider
+
+test-core: setup
+	$(BIN)/python -m pytest $(CORE)
 
 # Debian's Chromium for the panel's browser tests, where apt can install it (else they skip)
 browser:

@@ -16,6 +16,8 @@ from conftest import BIN, start_node
 
 from scara_interfaces.srv import SolveFK
 
+pytestmark = pytest.mark.ros
+
 NODES = (
     "scara_ik_service",
     "scara_jacobian",
