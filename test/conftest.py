@@ -12,9 +12,15 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from scara_ros.client import call_service
 from scara_ros.dds import isolate_dds
+
+# Property tests have no deadline: a 2-core machine running node tests beside them makes an
+# example's wall time a measure of the load, not of the code (200 ms failed so under load).
+settings.register_profile("scara", deadline=None)
+settings.load_profile("scara")
 
 isolate_dds()  # before any rclpy context: LOCALHOST discovery, a domain of this run's own
 

@@ -669,3 +669,17 @@ def test_rates_that_overflow_fail_with_zero_rates() -> None:
     assert "overflow" in result.reasons[0] and result.reasons[1] == ""
     np.testing.assert_array_equal(result.qdot[0], 0.0)
     assert np.isfinite(result.qdot).all()
+
+
+@pytest.mark.parametrize("q1", [1e17, -3e16, 1e300])
+def test_rates_at_an_angle_too_large_for_its_sum_are_those_of_the_angle(q1: float) -> None:
+    """q1 + q2 rounds to q1 here; the rates are still the ones at q1 on the circle."""
+    q = np.array([[q1, 1.0, 0.1, 0.0], [0.2, 1.0, 0.1, 0.0]])
+    twist = np.array([[0.1, 0.0, 0.0, 0.0]] * 2)
+    result = joint_velocities_for_twist(ARM, q, twist)
+    assert result.success.all() and not result.damped.any()
+    on_the_circle = q.copy()
+    on_the_circle[0, 0] = math.atan2(math.sin(q1), math.cos(q1))
+    np.testing.assert_allclose(
+        result.qdot, joint_velocities_for_twist(ARM, on_the_circle, twist).qdot, atol=1e-9
+    )

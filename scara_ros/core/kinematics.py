@@ -635,14 +635,19 @@ def tool_configuration(model: ScaraModel, q: Any) -> np.ndarray:
 
 
 def _position_jacobian(model: ScaraModel, q: np.ndarray) -> np.ndarray:
-    """(..., 3, 4) d(x, y, z)/dq in the base frame (m/rad, and 1 for d3)."""
-    q1 = q[..., 0]
-    q12 = q1 + q[..., 1]
-    l2s12, l2c12 = model.l2 * np.sin(q12), model.l2 * np.cos(q12)
+    """(..., 3, 4) d(x, y, z)/dq in the base frame (m/rad, and 1 for d3).
+
+    cos and sin of q1 + q2 come from the angle-sum identities, not from the sum: where q1 is
+    so large that q1 + q2 rounds to q1 (1e17 rad), the sum would make the planar block
+    singular while its determinant, -l1 l2 sin q2, and so the damping, say it is not.
+    """
+    c1, s1 = np.cos(q[..., 0]), np.sin(q[..., 0])
+    c2, s2 = np.cos(q[..., 1]), np.sin(q[..., 1])
+    l2s12, l2c12 = model.l2 * (s1 * c2 + c1 * s2), model.l2 * (c1 * c2 - s1 * s2)
     jacobian = np.zeros((*q.shape[:-1], 3, 4))
-    jacobian[..., 0, 0] = -model.l1 * np.sin(q1) - l2s12
+    jacobian[..., 0, 0] = -model.l1 * s1 - l2s12
     jacobian[..., 0, 1] = -l2s12
-    jacobian[..., 1, 0] = model.l1 * np.cos(q1) + l2c12
+    jacobian[..., 1, 0] = model.l1 * c1 + l2c12
     jacobian[..., 1, 1] = l2c12
     jacobian[..., 2, 2] = -1.0
     return jacobian
