@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from scara_interfaces.srv import SolveIK
-from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.arm.model import JOINT_NAMES
 
 FIXED_SOLUTION = [0.1, 0.2, 0.05, 0.3]
 

@@ -20,9 +20,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # measure this source tree
 
-from scara_ros.core import kinematics
-from scara_ros.core.kinematics import forward, solve_ik, solve_ik_pose
-from scara_ros.core.model import ScaraModel, joint_errors, load_model
+from scara_ros.core.arm import kinematics
+from scara_ros.core.arm.kinematics import forward, solve_ik, solve_ik_pose
+from scara_ros.core.arm.model import ScaraModel, joint_errors, load_model
 
 MIN_RATIO, MIN_BATCH_RATE, MAX_SINGLE_US = 100.0, 2e6, 25.0
 

@@ -20,8 +20,8 @@ from std_srvs.srv import Trigger
 
 from scara_interfaces.srv import SolveIK
 from scara_ros.client import call_service, spin_until_done
-from scara_ros.core.kinematics import forward
-from scara_ros.core.model import load_model
+from scara_ros.core.arm.kinematics import forward
+from scara_ros.core.arm.model import load_model
 from scara_ros.dds import isolate_dds
 
 HERE = Path(__file__).resolve().parent

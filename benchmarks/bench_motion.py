@@ -30,7 +30,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from scara_interfaces.action import MoveJoints
 from scara_ros.client import spin_for, spin_until_done
-from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.arm.model import JOINT_NAMES
 from scara_ros.dds import isolate_dds
 
 RATE_HZ, GOALS = 1000.0, 30

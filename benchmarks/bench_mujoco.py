@@ -20,10 +20,14 @@ import time
 import mujoco
 import numpy as np
 
-from scara_ros.core.compiled_loop import CompiledLoop
-from scara_ros.core.control import ComputedTorqueGains, closed_loop_step, computed_torque
-from scara_ros.core.dynamics import load_dynamics
 from scara_ros.core.params import config_path, load_params_file
+from scara_ros.core.physics.compiled_loop import CompiledLoop
+from scara_ros.core.physics.computed_torque import (
+    ComputedTorqueGains,
+    closed_loop_step,
+    computed_torque,
+)
+from scara_ros.core.physics.dynamics import load_dynamics
 from scara_ros.core.sample import JointSample
 from scara_ros.core.urdf import installed_urdf
 

@@ -28,17 +28,17 @@ from collections.abc import Callable
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from scara_ros.core.control import (
+from scara_ros.core.params import config_path, load_params_file
+from scara_ros.core.physics.computed_torque import (
     ComputedTorqueGains,
     SingleArmLoop,
     closed_loop_step,
     computed_torque,
 )
-from scara_ros.core.dynamics import ScaraDynamics, forward_dynamics, load_dynamics
-from scara_ros.core.integrators import RKAM, STEPPERS, Acceleration
-from scara_ros.core.params import config_path, load_params_file
+from scara_ros.core.physics.dynamics import ScaraDynamics, forward_dynamics, load_dynamics
+from scara_ros.core.physics.integrators import RKAM, STEPPERS, Acceleration
+from scara_ros.core.physics.simulation import ArmSimulation, SimulationSettings
 from scara_ros.core.sample import JointSample
-from scara_ros.core.simulation import ArmSimulation, SimulationSettings
 
 DT = 1e-3  # s
 ARM_COUNTS = (1, 100, 1_000, 10_000)

@@ -1,4 +1,4 @@
-"""Planning time per 4-joint move through scara_ros.core.planner against bare ruckig.
+"""Planning time per 4-joint move through scara_ros.core.motion.planner against bare ruckig.
 
 Run: ``python benchmarks/bench_trajectory.py [--moves N]``. Random rest states and targets
 within the limits of config/arm.yaml and config/motion.yaml; every move is timed alone
@@ -23,9 +23,9 @@ import ruckig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # measure this source tree
 
-from scara_ros.core import planner
-from scara_ros.core.limits import MotionLimits, load_motion_limits
-from scara_ros.core.planner import plan_move
+from scara_ros.core.motion.limits import MotionLimits, load_motion_limits
+from scara_ros.core.motion.planner import plan_move
+from scara_ros.core.motion.reference import planner
 from scara_ros.core.sample import JointSample
 
 MAX_MICROSECONDS = 50.0

@@ -13,7 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
 from scara_ros.nodes import ik_service, joint_simulator
-from scara_ros.nodes.params import DEFAULT_PARAMS_FILES, run
+from scara_ros.ros.params import DEFAULT_PARAMS_FILES, run
 
 NODES = {
     "ik": (ik_service.IKServiceNode, DEFAULT_PARAMS_FILES),

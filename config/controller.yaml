@@ -1,6 +1,6 @@
 # The simulator's trajectory controller, named and configured as ros2_control's
 # joint_trajectory_controller (JTC) is. Schema: CONTROLLER_PARAMS in
-# scara_ros/core/joint_trajectory.py. Joint order: joint1 (rad), joint2 (rad),
+# scara_ros/core/motion/joint_trajectory.py. Joint order: joint1 (rad), joint2 (rad),
 # joint3 = d3 (m, down positive), joint4 (rad).
 /**:
   ros__parameters:

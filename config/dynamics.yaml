@@ -1,6 +1,6 @@
 # AdeptThree SCARA simulator dynamics, computed-torque gains and the chapter-2 2-link preset
 # (SI units, REP 103). Schemas: DYNAMICS_PARAMS and CHAPTER_PARAMS in
-# scara_ros/core/dynamics.py, CONTROL_PARAMS in scara_ros/core/control.py.
+# scara_ros/core/physics/dynamics.py, CONTROL_PARAMS in scara_ros/core/physics/computed_torque.py.
 # Joint order: joint1 (rad), joint2 (rad), joint3 = d3 (m, down positive), joint4 (rad).
 # Link lengths l1, l2 of the AdeptThree are the kinematic ones of config/arm.yaml.
 # Source for the chapter preset: "Solution to a System of Second Order Robot Arm by Parallel

@@ -1,5 +1,5 @@
 # Motion limits of the AdeptThree trajectory planner and velocity follower (SI units, REP 103).
-# Schema: MOTION_PARAMS in scara_ros/core/limits.py. The speed limits are not repeated
+# Schema: MOTION_PARAMS in scara_ros/core/motion/limits.py. The speed limits are not repeated
 # here: they are joints.max_velocity in config/arm.yaml, and so are the position limits.
 # Joint order: joint1 (rad), joint2 (rad), joint3 = d3 (m, down positive), joint4 (rad).
 # Floats only (0.0, not 0): ROS 2 types a list with an integer in it differently.

@@ -27,14 +27,14 @@ from scara_ros.cli import FAILED, INTERRUPTED, NO_NODE, OK
 from scara_ros.client import POLL_SEC, call_service, spin_until_done, wait_until
 from scara_ros.core.names import JOINT_NAMES, JOINT_UNITS
 from scara_ros.dds import use_scara_profile
-from scara_ros.nodes.params import RCLError
 from scara_ros.processes import NODES, PANEL, start_nodes, stop_nodes
+from scara_ros.ros.params import RCLError
 
 if TYPE_CHECKING:  # actions and numpy are imported where used: `scara ik` starts faster
     from rclpy.action import ActionClient
     from sensor_msgs.msg import JointState
 
-    from scara_ros.core.model import ScaraModel
+    from scara_ros.core.arm.model import ScaraModel
 
 STOP_TIMEOUT_SEC = 10.0  # bringup: how long children get to exit after SIGINT
 SILENCE_SEC = 2.0  # move: feedback that stops this long means the action server is gone
@@ -245,7 +245,7 @@ def rejection_reason(args: argparse.Namespace) -> str:
     """Why the default arm model would refuse these joint targets, if it would."""
     if args.joints is None or len(args.joints) != len(JOINT_NAMES):
         return ""
-    from scara_ros.core.model import joint_vector_error, load_model
+    from scara_ros.core.arm.model import joint_vector_error, load_model
 
     reason = joint_vector_error(load_model(), args.joints)
     return f": {reason}" if reason else ""
@@ -370,7 +370,7 @@ def run_move(args: argparse.Namespace) -> int:
 def state_data(message: JointState, model: ScaraModel) -> dict[str, Any]:
     import numpy as np
 
-    from scara_ros.core.kinematics import forward
+    from scara_ros.core.arm.kinematics import forward
 
     position, yaw = forward(model, np.array(message.position[:4], dtype=float))
     return {
@@ -401,7 +401,7 @@ def state_table(data: dict[str, Any]) -> str:
 def run_state(args: argparse.Namespace) -> int:
     from sensor_msgs.msg import JointState
 
-    from scara_ros.core.model import load_model
+    from scara_ros.core.arm.model import load_model
 
     model = load_model()
     latest: list[JointState] = []

@@ -392,7 +392,7 @@ def plot_top_view(axes, trace: Trace, results: list[StepResult]) -> None:
     """Tool path (x, y) over the annulus l1 - l2 .. l1 + l2 reachable by the tool point."""
     from matplotlib.patches import Annulus
 
-    from scara_ros.core.model import load_model
+    from scara_ros.core.arm.model import load_model
 
     model = load_model()
     inner, outer = abs(model.l1 - model.l2), model.l1 + model.l2

@@ -12,7 +12,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_ros.client import spin_until_done
-from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.arm.model import JOINT_NAMES
 
 
 class Arm:

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from scara_ros.nodes.joint_simulator import PARAMS_FILES, JointSimulatorNode, executor
-from scara_ros.nodes.params import run
+from scara_ros.ros.params import run
 
 POLL_SEC = 0.02
 

@@ -19,8 +19,8 @@ from conftest import BIN, NodeProcess, start_node
 
 from scara_ros import cli_commands
 from scara_ros.cli import DEFAULT_TIMEOUT_SEC, main
-from scara_ros.core.kinematics import forward
-from scara_ros.core.model import JOINT_NAMES, load_model
+from scara_ros.core.arm.kinematics import forward
+from scara_ros.core.arm.model import JOINT_NAMES, load_model
 from scara_ros.core.params import config_path, load_params_file
 
 MODEL = load_model()

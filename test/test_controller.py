@@ -8,16 +8,22 @@ import threading
 import numpy as np
 import pytest
 
-from scara_ros.core.control import ComputedTorqueGains
-from scara_ros.core.controller import ArmController, ArmSnapshot, MoveGoal, Planned, Ticket
-from scara_ros.core.dynamics import load_dynamics
-from scara_ros.core.limits import load_motion_limits
-from scara_ros.core.motion import REST_SPEED
+from scara_ros.core.motion.limits import load_motion_limits
+from scara_ros.core.motion.planner import plan_move
+from scara_ros.core.motion.reference import REST_SPEED
 from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.core.owner.arm_controller import (
+    ArmController,
+    ArmSnapshot,
+    MoveGoal,
+    Planned,
+    Ticket,
+)
 from scara_ros.core.params import config_path, load_params_file
-from scara_ros.core.planner import plan_move
+from scara_ros.core.physics.computed_torque import ComputedTorqueGains
+from scara_ros.core.physics.dynamics import load_dynamics
+from scara_ros.core.physics.simulation import ArmSimulation, SimulationSettings
 from scara_ros.core.sample import JointSample
-from scara_ros.core.simulation import ArmSimulation, SimulationSettings
 
 VALUES = load_params_file(config_path("simulator.yaml")) | load_params_file(
     config_path("dynamics.yaml")

@@ -9,14 +9,16 @@ import numpy as np
 import pytest
 
 from scara_ros import paper
-from scara_ros.core.control import (
+from scara_ros.core.arm.model import load_model
+from scara_ros.core.params import ConfigError, config_path, load_params_file
+from scara_ros.core.physics.computed_torque import (
     ComputedTorqueGains,
     SingleArmLoop,
     closed_loop_step,
     computed_torque,
     rkam_held_torque,
 )
-from scara_ros.core.dynamics import (
+from scara_ros.core.physics.dynamics import (
     Model,
     ScaraDynamics,
     TwoLinkArm,
@@ -29,9 +31,7 @@ from scara_ros.core.dynamics import (
     mass_matrix,
     potential_energy,
 )
-from scara_ros.core.integrators import MEASURED_ORDER, RKAM, STEPPERS, integrate
-from scara_ros.core.model import load_model
-from scara_ros.core.params import ConfigError, config_path, load_params_file
+from scara_ros.core.physics.integrators import MEASURED_ORDER, RKAM, STEPPERS, integrate
 from scara_ros.core.sample import JointSample
 
 VALUES = load_params_file(config_path("dynamics.yaml"))

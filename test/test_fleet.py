@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 from test_controller import DT, GAINS, LIMITS, SETTINGS, goal
 
-from scara_ros.core.compiled_loop import CompiledLoop, _compiled
-from scara_ros.core.control import FLOAT_STEPS, ComputedTorqueGains
-from scara_ros.core.controller import ArmController
-from scara_ros.core.dynamics import load_dynamics
-from scara_ros.core.fleet import FleetSimulation
-from scara_ros.core.fleet_controller import FleetController
-from scara_ros.core.motion import MotionSource
+from scara_ros.core.motion.reference import MotionSource
 from scara_ros.core.outcome import ErrorCode
-from scara_ros.core.simulation import ArmSimulation
+from scara_ros.core.owner.arm_controller import ArmController
+from scara_ros.core.owner.fleet_controller import FleetController
+from scara_ros.core.physics.compiled_loop import CompiledLoop, _compiled
+from scara_ros.core.physics.computed_torque import FLOAT_STEPS, ComputedTorqueGains
+from scara_ros.core.physics.dynamics import load_dynamics
+from scara_ros.core.physics.fleet_simulation import FleetSimulation
+from scara_ros.core.physics.simulation import ArmSimulation
 
 MODEL = load_dynamics()
 STEPS = 10  # physics steps per tick, as the simulator's 1 kHz / 100 Hz

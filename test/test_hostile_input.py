@@ -32,7 +32,7 @@ from watch import StateWatcher
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
 from scara_ros.client import spin_for, spin_until_done
-from scara_ros.core.kinematics import (
+from scara_ros.core.arm.kinematics import (
     ELBOWS,
     IK_METHODS,
     direct_jacobian,
@@ -40,9 +40,9 @@ from scara_ros.core.kinematics import (
     solve_ik,
     tool_jacobian,
 )
-from scara_ros.core.model import JOINT_NAMES, joint_errors, load_model
+from scara_ros.core.arm.model import JOINT_NAMES, joint_errors, load_model
+from scara_ros.core.motion.planner import MODES
 from scara_ros.core.params import config_path, load_params_file
-from scara_ros.core.planner import MODES
 
 MODEL = load_model()
 TAG = "hostile"  # frame_id of every message this test publishes

@@ -20,7 +20,7 @@ from watch import StateWatcher
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import SolveIK
 from scara_ros.client import spin_until_done
-from scara_ros.core.model import JOINT_NAMES, load_model
+from scara_ros.core.arm.model import JOINT_NAMES, load_model
 
 MODEL = load_model()
 PERIOD = 0.01  # s: joint_states at the default 100 Hz

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 from conftest import NodeProcess
 
-from scara_ros.core.kinematics import forward
-from scara_ros.core.model import load_model
+from scara_ros.core.arm.kinematics import forward
+from scara_ros.core.arm.model import load_model
 
 pytestmark = pytest.mark.skipif(
     os.geteuid() != 0 or shutil.which("ip") is None or shutil.which("unshare") is None,

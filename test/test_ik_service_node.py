@@ -10,8 +10,8 @@ import pytest
 from conftest import BIN, start_node
 
 from scara_interfaces.srv import SolveFK, SolveIK
-from scara_ros.core.kinematics import forward
-from scara_ros.core.model import JOINT_NAMES, load_model
+from scara_ros.core.arm.kinematics import forward
+from scara_ros.core.arm.model import JOINT_NAMES, load_model
 
 MODEL = load_model()
 

@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 
 from scara_ros import paper
-from scara_ros.core.integrators import (
+from scara_ros.core.chapter.linear_model import CHAPTER_MODEL
+from scara_ros.core.params import ConfigError
+from scara_ros.core.physics.integrators import (
     MEASURED_ORDER,
     STEPPERS,
     get_stepper,
     integrate,
     sign_aware_geometric_mean,
 )
-from scara_ros.core.linear_model import CHAPTER_MODEL
-from scara_ros.core.params import ConfigError
 
 METHODS = tuple(STEPPERS)
 # Bound on the max-norm error over e1..e4 on [0, 1 s] at h = 1/128 s: about 3x what each

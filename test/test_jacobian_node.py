@@ -11,7 +11,7 @@ from geometry_msgs.msg import PoseStamped, TwistStamped
 from sensor_msgs.msg import JointState
 
 from scara_interfaces.srv import ComputeJacobian
-from scara_ros.core.kinematics import (
+from scara_ros.core.arm.kinematics import (
     direct_jacobian,
     forward,
     geometric_jacobian,
@@ -19,7 +19,7 @@ from scara_ros.core.kinematics import (
     tool_jacobian,
     tool_quaternion,
 )
-from scara_ros.core.model import JOINT_NAMES, load_model
+from scara_ros.core.arm.model import JOINT_NAMES, load_model
 
 MODEL = load_model()
 Q = np.array([0.4, 1.1, 0.12, -0.7])

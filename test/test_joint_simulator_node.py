@@ -12,7 +12,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from scara_interfaces.srv import Step
-from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.arm.model import JOINT_NAMES
 from scara_ros.core.params import config_path, load_params_file
 from scara_ros.dds import LATCHED
 

@@ -9,13 +9,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scara_ros.core.joint_trajectory import (
+from scara_ros.core.arm.model import load_model
+from scara_ros.core.motion.joint_trajectory import (
     SplineTrajectory,
     Tolerances,
     TrajectoryPoints,
     check_points,
 )
-from scara_ros.core.model import load_model
 from scara_ros.core.outcome import ErrorCode
 from scara_ros.core.sample import JointSample
 

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scara_ros.core.kinematics import (
+from scara_ros.core.arm.kinematics import (
     ARRAY_PRIMITIVES,
     ELBOWS,
     FLOAT_PRIMITIVES,
@@ -32,7 +32,7 @@ from scara_ros.core.kinematics import (
     tool_quaternion,
     wrap_angle,
 )
-from scara_ros.core.model import ScaraModel, load_model
+from scara_ros.core.arm.model import ScaraModel, load_model
 from scara_ros.core.params import config_path, load_params_file
 
 ARM = load_model()

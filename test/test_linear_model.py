@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from scara_ros.core.linear_model import (
+from scara_ros.core.chapter.linear_model import (
     CHAPTER_MODEL,
     INITIAL_ERROR,
     INITIAL_RATE,

@@ -20,8 +20,8 @@ from sensor_msgs.msg import JointState
 
 from scara_interfaces.srv import SolveIK
 from scara_ros.client import spin_until_done
-from scara_ros.core.kinematics import forward
-from scara_ros.core.model import load_model
+from scara_ros.core.arm.kinematics import forward
+from scara_ros.core.arm.model import load_model
 
 MODEL = load_model()
 CLIENTS = 8

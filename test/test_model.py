@@ -11,7 +11,7 @@ import yaml
 from hypothesis import given
 from hypothesis import strategies as st
 
-from scara_ros.core.model import (
+from scara_ros.core.arm.model import (
     JOINT_NAMES,
     MODEL_PARAMS,
     ScaraModel,

@@ -13,8 +13,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_ros.client import spin_until_done
-from scara_ros.core.kinematics import forward
-from scara_ros.core.model import JOINT_NAMES, load_model
+from scara_ros.core.arm.kinematics import forward
+from scara_ros.core.arm.model import JOINT_NAMES, load_model
 from scara_ros.core.params import config_path, load_params_file
 
 MODEL = load_model()

@@ -16,8 +16,8 @@ import pytest
 from arm import Arm
 from conftest import NodeProcess
 
-from scara_ros.core.kinematics import forward, solve_ik
-from scara_ros.core.model import load_model
+from scara_ros.core.arm.kinematics import forward, solve_ik
+from scara_ros.core.arm.model import load_model
 
 CHROMIUM = shutil.which("chromium")
 pytestmark = pytest.mark.skipif(

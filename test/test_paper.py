@@ -7,7 +7,7 @@ import json
 import pytest
 
 from scara_ros import paper
-from scara_ros.core.integrators import STEPPERS
+from scara_ros.core.physics.integrators import STEPPERS
 
 METHODS = {"rkam", "rkgm1", "rkgm2", "rk4", "euler"}
 ROW_KEYS = {"t", "closed_form", "numeric", "error"}

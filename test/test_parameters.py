@@ -20,7 +20,7 @@ from watch import StateWatcher
 from scara_interfaces.action import MoveJoints
 from scara_interfaces.srv import SolveIK
 from scara_ros.client import spin_until_done
-from scara_ros.core.model import load_model
+from scara_ros.core.arm.model import load_model
 
 MODEL = load_model()
 STARTUP_SEC = 20.0  # s: a node starting on a busy 2-core machine, with discovery

@@ -8,7 +8,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from scara_ros.core.names import JOINT_NAMES
-from scara_ros.nodes.serialized import SerializedJointState
+from scara_ros.ros.serialized import SerializedJointState
 
 FLOATS = st.lists(st.floats(allow_nan=False), min_size=4, max_size=4)
 STAMPS = st.integers(min_value=0, max_value=2**31 * 1_000_000_000 - 1)

@@ -8,16 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from scara_ros.core.control import (
+from scara_ros.core.params import ConfigError, config_path, load_params_file
+from scara_ros.core.physics.computed_torque import (
     ComputedTorqueGains,
     SingleArmLoop,
     closed_loop_step,
 )
-from scara_ros.core.dynamics import load_dynamics
-from scara_ros.core.integrators import STEPPERS, get_stepper
-from scara_ros.core.params import ConfigError, config_path, load_params_file
+from scara_ros.core.physics.dynamics import load_dynamics
+from scara_ros.core.physics.integrators import STEPPERS, get_stepper
+from scara_ros.core.physics.simulation import ArmSimulation, SimulationSettings, energy
 from scara_ros.core.sample import JointSample
-from scara_ros.core.simulation import ArmSimulation, SimulationSettings, energy
 
 VALUES = load_params_file(config_path("simulator.yaml")) | load_params_file(
     config_path("dynamics.yaml")

@@ -12,23 +12,23 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from scara_ros.core.limits import (
+from scara_ros.core.motion.limits import (
     MOTION_PARAMS,
     MotionLimits,
     effective_velocity_scaling,
     load_motion_limits,
 )
-from scara_ros.core.params import ConfigError, config_path, load_params_file
-from scara_ros.core.plan import Plan
-from scara_ros.core.planner import (
+from scara_ros.core.motion.plan import Plan
+from scara_ros.core.motion.planner import (
     Planner,
     plan_move,
     plan_waypoints,
     planner_for,
     waypoint_states,
 )
+from scara_ros.core.motion.velocity_follower import VelocityFollower
+from scara_ros.core.params import ConfigError, config_path, load_params_file
 from scara_ros.core.sample import JointSample
-from scara_ros.core.velocity_follower import VelocityFollower
 
 LIMITS = load_motion_limits()
 MODEL = LIMITS.model

@@ -18,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from scara_interfaces.action import MoveJoints
 from scara_ros.client import spin_until_done
-from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.arm.model import JOINT_NAMES
 from scara_ros.dds import LATCHED
 
 CONTROLLER = "/scara_arm_controller"

@@ -10,10 +10,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from scara_ros.core.dynamics import bias_forces, forward_dynamics, load_dynamics, mass_matrix
-from scara_ros.core.kinematics import forward_transform
-from scara_ros.core.model import JOINT_NAMES, load_model
+from scara_ros.core.arm.kinematics import forward_transform
+from scara_ros.core.arm.model import JOINT_NAMES, load_model
 from scara_ros.core.params import config_path, load_params_file
+from scara_ros.core.physics.dynamics import (
+    bias_forces,
+    forward_dynamics,
+    load_dynamics,
+    mass_matrix,
+)
 from scara_ros.core.urdf import installed_urdf
 
 URDF = Path(__file__).resolve().parents[1] / "urdf" / "adept_three.urdf"

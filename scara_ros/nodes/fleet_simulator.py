@@ -2,14 +2,14 @@
 
 Entry point ``scara_fleet_simulator``. ``arms`` lists the arms' namespaces, relative to the
 node's (``cell1/arm1``, ...); each arm gets the interface of ``scara_joint_simulator`` under
-its namespace, on a node of its own (:mod:`scara_ros.nodes.arm_interface`): joint_states,
+its namespace, on a node of its own (:mod:`scara_ros.ros.arm_interface`): joint_states,
 status, reset, pause, step, the motion actions and topics and the trajectory controller. An
 arm starts, and resets, at ``initial_positions_of.<its namespace, dots for slashes>`` if that
 is set, else at ``initial_positions``; both are read-only here. The other parameters are the
 single simulator's, for every arm at once and live where they are live there, except
 ``publish_clock``: the arms' simulated times part after one is reset, so the fleet stamps
 with the node's clock. One physics thread serves every arm's commands and steps all arms
-together (:class:`scara_ros.core.fleet.FleetSimulation`).
+together (:class:`scara_ros.core.physics.fleet_simulation.FleetSimulation`).
 """
 
 from __future__ import annotations
@@ -25,21 +25,14 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from scara_ros.core.controller import ArmController, ArmSnapshot
-from scara_ros.core.fleet import FleetSimulation
-from scara_ros.core.fleet_controller import FleetController
-from scara_ros.core.model import joint_errors
-from scara_ros.core.pacing import Pacer, RealTimeMeter
+from scara_ros.core.arm.model import joint_errors
+from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot
+from scara_ros.core.owner.fleet_controller import FleetController
+from scara_ros.core.owner.pacing import Pacer, RealTimeMeter
 from scara_ros.core.params import ConfigError, ParamSpec, StringList
+from scara_ros.core.physics.fleet_simulation import FleetSimulation
 from scara_ros.core.urdf import robot_urdf
 from scara_ros.dds import FLEET_PROFILE
-from scara_ros.nodes.arm_interface import (
-    ArmInterface,
-    answer,
-    clock_now_ns,
-    report_publishing_failure,
-)
-from scara_ros.nodes.executor import PoolExecutor
 from scara_ros.nodes.joint_simulator import (
     GIL_SWITCH_INTERVAL,
     PARAMS_FILES,
@@ -47,7 +40,14 @@ from scara_ros.nodes.joint_simulator import (
     LiveSettings,
     dynamics,
 )
-from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.ros.arm_interface import (
+    ArmInterface,
+    answer,
+    clock_now_ns,
+    report_publishing_failure,
+)
+from scara_ros.ros.executor import PoolExecutor
+from scara_ros.ros.params import apply_live, declare, run
 
 ARMS = ParamSpec(
     "arms", "namespaces of the arms, relative to the node's", kind=StringList, read_only=True

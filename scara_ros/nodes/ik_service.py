@@ -12,10 +12,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from scara_interfaces.srv import SolveFK, SolveIK
-from scara_ros.core.kinematics import forward
-from scara_ros.core.model import JOINT_NAMES, ScaraModel, model_params
-from scara_ros.nodes.convert import joint_vector, solve_pose
-from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.core.arm.kinematics import forward
+from scara_ros.core.arm.model import JOINT_NAMES, ScaraModel, model_params
+from scara_ros.ros.convert import joint_vector, solve_pose
+from scara_ros.ros.params import apply_live, declare, run
 
 
 class IKServiceNode(Node):

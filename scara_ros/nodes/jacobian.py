@@ -17,7 +17,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
 from scara_interfaces.srv import ComputeJacobian
-from scara_ros.core.kinematics import (
+from scara_ros.core.arm.kinematics import (
     direct_jacobian,
     direct_jacobian_determinant,
     forward,
@@ -28,10 +28,10 @@ from scara_ros.core.kinematics import (
     tool_jacobian,
     tool_quaternion,
 )
-from scara_ros.core.model import JOINT_NAMES, ScaraModel, model_params
+from scara_ros.core.arm.model import JOINT_NAMES, ScaraModel, model_params
 from scara_ros.core.params import ParamSpec
-from scara_ros.nodes.convert import joint_state_arrays, joint_vector
-from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.ros.convert import joint_state_arrays, joint_vector
+from scara_ros.ros.params import apply_live, declare, run
 
 FRAME_PARAMS = (
     ParamSpec("frames.base", "frame of the published pose and twist (REP 103 base)", kind=str),

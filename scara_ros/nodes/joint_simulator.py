@@ -10,7 +10,7 @@ Services ``scara/reset``, ``scara/pause`` and ``scara/step`` (steps while paused
 real-time factor and how far behind the loop runs (behind schedule it catches up for at most
 0.25 s, then sleeps and lets simulated time slip), and at once a numerical blow-up or a fault
 in the loop, after which the last finite state is held. The reference comes from the motion
-interfaces (:mod:`scara_ros.nodes.motion_server`); with none the arm holds its position.
+interfaces (:mod:`scara_ros.ros.motion_server`); with none the arm holds its position.
 """
 
 from __future__ import annotations
@@ -23,25 +23,25 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
-from scara_ros.core.control import CONTROL_PARAMS, ComputedTorqueGains
-from scara_ros.core.controller import ArmController, ArmSnapshot
-from scara_ros.core.dynamics import DYNAMICS_PARAMS, ScaraDynamics
-from scara_ros.core.joint_trajectory import CONTROLLER_PARAMS, ControllerSettings
-from scara_ros.core.limits import MOTION_PARAMS, MotionLimits
-from scara_ros.core.model import ScaraModel, joint_errors, model_params
-from scara_ros.core.pacing import Pacer, RealTimeMeter
+from scara_ros.core.arm.model import ScaraModel, joint_errors, model_params
+from scara_ros.core.motion.joint_trajectory import CONTROLLER_PARAMS, ControllerSettings
+from scara_ros.core.motion.limits import MOTION_PARAMS, MotionLimits
+from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot
+from scara_ros.core.owner.pacing import Pacer, RealTimeMeter
 from scara_ros.core.params import ConfigError, ParamSpec
-from scara_ros.core.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
+from scara_ros.core.physics.computed_torque import CONTROL_PARAMS, ComputedTorqueGains
+from scara_ros.core.physics.dynamics import DYNAMICS_PARAMS, ScaraDynamics
+from scara_ros.core.physics.simulation import SIMULATION_PARAMS, ArmSimulation, SimulationSettings
 from scara_ros.core.urdf import robot_urdf
-from scara_ros.nodes.arm_interface import (
+from scara_ros.ros.arm_interface import (
     ArmInterface,
     answer,
     clock_now_ns,
     report_publishing_failure,
 )
-from scara_ros.nodes.convert import stamp
-from scara_ros.nodes.executor import PoolExecutor
-from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.ros.convert import stamp
+from scara_ros.ros.executor import PoolExecutor
+from scara_ros.ros.params import apply_live, declare, run
 
 PUBLISH_PARAMS = (
     ParamSpec(

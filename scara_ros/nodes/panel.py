@@ -11,11 +11,11 @@ from __future__ import annotations
 from aiohttp import web
 from rclpy.node import Node
 
-from scara_ros.core.model import ScaraModel, model_params
+from scara_ros.core.arm.model import ScaraModel, model_params
 from scara_ros.core.params import ParamSpec
-from scara_ros.nodes.params import declare, run
 from scara_ros.panel.bridge import ArmBridge
 from scara_ros.panel.web import make_app
+from scara_ros.ros.params import declare, run
 
 PANEL_PARAMS = (
     ParamSpec(

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
-from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.arm.model import JOINT_NAMES
 from scara_ros.dds import LATCHED
 
 ANSWER_SEC = 3.0  # s a request may wait for its node

@@ -2,7 +2,7 @@
 
 The server checks everything the page sends (numbers finite, joints within limits, known
 modes, elbows and methods) with the core's own checks, so the page gets the same refusals
-as the services' clients. The arm is drawn from :func:`~scara_ros.core.kinematics.link_points`
+as the services' clients. The arm is drawn from :func:`~scara_ros.core.arm.kinematics.link_points`
 (the core's FK), sent with every state at 30 Hz.
 """
 
@@ -19,9 +19,9 @@ from geometry_msgs.msg import Point
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import SolveFK, SolveIK
-from scara_ros.core.kinematics import ELBOWS, IK_METHODS, forward, link_points
-from scara_ros.core.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_vector_error
-from scara_ros.core.planner import MODES
+from scara_ros.core.arm.kinematics import ELBOWS, IK_METHODS, forward, link_points
+from scara_ros.core.arm.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_vector_error
+from scara_ros.core.motion.planner import MODES
 from scara_ros.panel.bridge import ArmBridge
 
 STATE_PERIOD_SEC = 1.0 / 30.0  # the page redraws with every state

@@ -12,9 +12,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from scara_ros.core.plan import Plan
+from scara_ros.core.motion.plan import Plan
+from scara_ros.core.motion.velocity_follower import VelocityFollower
 from scara_ros.core.sample import JointSample
-from scara_ros.core.velocity_follower import VelocityFollower
 
 ZERO = np.zeros(4)
 REST_SPEED = 1e-6  # rad/s or m/s: below this on every joint the velocity follower has stopped

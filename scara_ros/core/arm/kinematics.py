@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from scara_ros.core.model import (
+from scara_ros.core.arm.model import (
     ScaraModel,
     columns_within_limits,
     distinct_numbers,

@@ -14,8 +14,8 @@ from typing import Any, NamedTuple
 import numpy as np
 import ruckig
 
+from scara_ros.core.motion.ruckig_calls import DOFS, ZEROS, RuckigState
 from scara_ros.core.outcome import ErrorCode
-from scara_ros.core.ruckig_calls import DOFS, ZEROS, RuckigState
 from scara_ros.core.sample import JointSample
 
 ALL_JOINTS = -1  # Segment.active_joint when every joint may move

@@ -31,8 +31,8 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.node import Node
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from scara_ros.core.controller import ArmController, ArmSnapshot, Ticket
-from scara_ros.core.joint_trajectory import (
+from scara_ros.core.arm.model import JOINT_NAMES
+from scara_ros.core.motion.joint_trajectory import (
     ControllerSettings,
     SplineTrajectory,
     Tolerances,
@@ -40,11 +40,11 @@ from scara_ros.core.joint_trajectory import (
     TrajectoryPoints,
     check_points,
 )
-from scara_ros.core.model import JOINT_NAMES
 from scara_ros.core.outcome import ErrorCode, Outcome
-from scara_ros.nodes.convert import set_time
-from scara_ros.nodes.goals import AcceptedGoals
-from scara_ros.nodes.listened import Listened
+from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot, Ticket
+from scara_ros.ros.convert import set_time
+from scara_ros.ros.goals import AcceptedGoals
+from scara_ros.ros.listened import Listened
 
 
 @dataclass(frozen=True)

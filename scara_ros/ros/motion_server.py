@@ -10,7 +10,7 @@ from the reference on arrival) are rejected and the reason is logged.
 
 Each callback checks its request once, plans it from the arm's latest snapshot (outside the
 physics loop, so no trajectory stalls it) and hands one command to the
-:class:`~scara_ros.core.controller.ArmController`, which owns the arm.
+:class:`~scara_ros.core.owner.arm_controller.ArmController`, which owns the arm.
 """
 
 from __future__ import annotations
@@ -26,14 +26,20 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from scara_interfaces.action import MoveJoints, MoveToPose
-from scara_ros.core.controller import ArmController, ArmSnapshot, MoveGoal, Planned, Ticket
-from scara_ros.core.limits import effective_velocity_scaling
-from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.arm.model import JOINT_NAMES
+from scara_ros.core.motion.limits import effective_velocity_scaling
+from scara_ros.core.motion.planner import MODES, plan_move, plan_waypoints
 from scara_ros.core.outcome import ErrorCode, Outcome
-from scara_ros.core.planner import MODES, plan_move, plan_waypoints
-from scara_ros.nodes.convert import joint_vector, solve_pose
-from scara_ros.nodes.executor import Handover
-from scara_ros.nodes.goals import AcceptedGoals
+from scara_ros.core.owner.arm_controller import (
+    ArmController,
+    ArmSnapshot,
+    MoveGoal,
+    Planned,
+    Ticket,
+)
+from scara_ros.ros.convert import joint_vector, solve_pose
+from scara_ros.ros.executor import Handover
+from scara_ros.ros.goals import AcceptedGoals
 
 FEEDBACK_PERIOD_SEC = 0.05  # wall time between feedback messages
 

@@ -9,8 +9,8 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
 from sensor_msgs.msg import JointState
 
-from scara_ros.core.kinematics import IK_METHODS, solve_ik_pose
-from scara_ros.core.model import JOINT_NAMES, ScaraModel, joint_errors
+from scara_ros.core.arm.kinematics import IK_METHODS, solve_ik_pose
+from scara_ros.core.arm.model import JOINT_NAMES, ScaraModel, joint_errors
 
 Checked = tuple[np.ndarray | None, str]
 

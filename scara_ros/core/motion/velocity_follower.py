@@ -8,9 +8,8 @@ from typing import Any
 import numpy as np
 import ruckig
 
-from scara_ros.core.limits import MotionLimits
-from scara_ros.core.params import ConfigError
-from scara_ros.core.ruckig_calls import (
+from scara_ros.core.motion.limits import MotionLimits
+from scara_ros.core.motion.ruckig_calls import (
     DOFS,
     ZEROS,
     RefusedError,
@@ -20,6 +19,7 @@ from scara_ros.core.ruckig_calls import (
     velocity_input,
     with_nudged_jerk,
 )
+from scara_ros.core.params import ConfigError
 from scara_ros.core.sample import JointSample
 
 

@@ -7,8 +7,8 @@ from collections.abc import Callable
 from rclpy.action.server import ServerGoalHandle
 from rclpy.node import Node
 
-from scara_ros.core.controller import ArmController, Ticket
 from scara_ros.core.outcome import Outcome
+from scara_ros.core.owner.arm_controller import ArmController, Ticket
 
 
 class AcceptedGoals:

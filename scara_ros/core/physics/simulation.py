@@ -17,14 +17,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from scara_ros.core.control import (
-    ZERO,
-    ComputedTorqueGains,
-    SingleArmLoop,
-)
-from scara_ros.core.dynamics import ScaraDynamics, float_cos_sin, kinetic_energy_terms
-from scara_ros.core.integrators import STEPPERS, get_stepper
 from scara_ros.core.params import ConfigError, ParamSpec, check_params
+from scara_ros.core.physics.computed_torque import ZERO, ComputedTorqueGains, SingleArmLoop
+from scara_ros.core.physics.dynamics import ScaraDynamics, float_cos_sin, kinetic_energy_terms
+from scara_ros.core.physics.integrators import STEPPERS, get_stepper
 
 SIMULATION_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("dt", "physics step (s)", minimum=1e-5, maximum=0.01, read_only=True),

@@ -26,19 +26,19 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from scara_ros.core.control import ComputedTorqueGains
-from scara_ros.core.joint_trajectory import SplineTrajectory, Tolerances, TrajectoryGoal
-from scara_ros.core.limits import MotionLimits
-from scara_ros.core.motion import MotionSource
+from scara_ros.core.motion.joint_trajectory import SplineTrajectory, Tolerances, TrajectoryGoal
+from scara_ros.core.motion.limits import MotionLimits
+from scara_ros.core.motion.plan import Plan, PlanResult
+from scara_ros.core.motion.planner import plan_move, planner_for
+from scara_ros.core.motion.reference import MotionSource
+from scara_ros.core.motion.velocity_follower import VelocityFollower
 from scara_ros.core.outcome import ErrorCode, Outcome
-from scara_ros.core.plan import Plan, PlanResult
-from scara_ros.core.planner import plan_move, planner_for
+from scara_ros.core.physics.computed_torque import ComputedTorqueGains
+from scara_ros.core.physics.simulation import ArmSimulation, SimulationSettings, fault_reason
 from scara_ros.core.sample import JointSample
-from scara_ros.core.simulation import ArmSimulation, SimulationSettings, fault_reason
-from scara_ros.core.velocity_follower import VelocityFollower
 
 if TYPE_CHECKING:
-    from scara_ros.core.fleet import FleetArm
+    from scara_ros.core.physics.fleet_simulation import FleetArm
 
 
 class Ticket:

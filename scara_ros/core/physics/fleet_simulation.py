@@ -20,11 +20,16 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from scara_ros.core.compiled_loop import CompiledLoop
-from scara_ros.core.control import ComputedTorqueGains
-from scara_ros.core.dynamics import ScaraDynamics, kinetic_energy, potential_energy
 from scara_ros.core.params import ConfigError
-from scara_ros.core.simulation import Reference, SimulationSettings, blow_up_reason, fault_reason
+from scara_ros.core.physics.compiled_loop import CompiledLoop
+from scara_ros.core.physics.computed_torque import ComputedTorqueGains
+from scara_ros.core.physics.dynamics import ScaraDynamics, kinetic_energy, potential_energy
+from scara_ros.core.physics.simulation import (
+    Reference,
+    SimulationSettings,
+    blow_up_reason,
+    fault_reason,
+)
 
 
 class FleetSimulation:

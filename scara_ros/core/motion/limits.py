@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from scara_ros.core.model import JOINT_NAMES, ScaraModel, load_model
+from scara_ros.core.arm.model import JOINT_NAMES, ScaraModel, load_model
 from scara_ros.core.params import (
     ConfigError,
     ParamSpec,

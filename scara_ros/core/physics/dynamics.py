@@ -52,8 +52,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from scara_ros.core.kinematics import cos_sin as array_cos_sin
-from scara_ros.core.model import load_model
+from scara_ros.core.arm.kinematics import cos_sin as array_cos_sin
+from scara_ros.core.arm.model import load_model
 from scara_ros.core.params import (
     ConfigError,
     ParamSpec,
@@ -237,7 +237,7 @@ class TwoLinkArm:
 
 # The functions from here to ScaraDynamics take their model by attribute only and use
 # nothing but arithmetic and the cos_sin given: floats, arrays, or compiled
-# (scara_ros.core.compiled_loop jits them for a fleet).
+# (scara_ros.core.physics.compiled_loop jits them for a fleet).
 
 
 def two_link_dynamics_terms(

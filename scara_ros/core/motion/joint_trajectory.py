@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from scara_ros.core.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_errors
+from scara_ros.core.arm.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_errors
 from scara_ros.core.outcome import ErrorCode
 from scara_ros.core.params import ConfigError, ParamSpec, check_params
 from scara_ros.core.sample import JointSample

@@ -40,11 +40,10 @@ from typing import Any
 import numpy as np
 import ruckig
 
-from scara_ros.core.limits import MotionLimits, scaling_error
-from scara_ros.core.model import ScaraModel, joint_error, joint_errors, joint_vector_error
-from scara_ros.core.names import MODES
-from scara_ros.core.plan import ALL_JOINTS, LateWaypoint, Plan, PlanResult, Segment
-from scara_ros.core.ruckig_calls import (
+from scara_ros.core.arm.model import ScaraModel, joint_error, joint_errors, joint_vector_error
+from scara_ros.core.motion.limits import MotionLimits, scaling_error
+from scara_ros.core.motion.plan import ALL_JOINTS, LateWaypoint, Plan, PlanResult, Segment
+from scara_ros.core.motion.ruckig_calls import (
     DOFS,
     RUCKIG_PRECISION,
     ZEROS,
@@ -60,6 +59,7 @@ from scara_ros.core.ruckig_calls import (
     set_current,
     velocity_input,
 )
+from scara_ros.core.names import MODES
 from scara_ros.core.sample import JointSample
 
 _LATE_SLACK = 1e-9  # s: an arrival this close after its requested time is on time (rounding)

@@ -3,8 +3,8 @@
 On its node, with relative names (a namespace moves them with the arm): ``joint_states``,
 the latched ``scara/simulator_status`` and ``robot_description``, the services
 ``scara/reset``, ``scara/pause`` and ``scara/step``, the motion actions and topics
-(:mod:`scara_ros.nodes.motion_server`) and the trajectory controller
-(:mod:`scara_ros.nodes.trajectory_controller`). The physics thread hands it each snapshot.
+(:mod:`scara_ros.ros.motion_server`) and the trajectory controller
+(:mod:`scara_ros.ros.trajectory_controller`). The physics thread hands it each snapshot.
 """
 
 from __future__ import annotations
@@ -19,18 +19,18 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from scara_interfaces.srv import Step
-from scara_ros.core.controller import ArmController, ArmSnapshot, Ticket
-from scara_ros.core.joint_trajectory import ControllerSettings
-from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.arm.model import JOINT_NAMES
+from scara_ros.core.motion.joint_trajectory import ControllerSettings
 from scara_ros.core.outcome import ErrorCode, Outcome
-from scara_ros.core.pacing import RealTimeMeter
+from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot, Ticket
+from scara_ros.core.owner.pacing import RealTimeMeter
 from scara_ros.dds import LATCHED
-from scara_ros.nodes.convert import stamp
-from scara_ros.nodes.executor import Handover
-from scara_ros.nodes.listened import Listened
-from scara_ros.nodes.motion_server import MotionServer
-from scara_ros.nodes.serialized import SerializedJointState
-from scara_ros.nodes.trajectory_controller import TrajectoryController
+from scara_ros.ros.convert import stamp
+from scara_ros.ros.executor import Handover
+from scara_ros.ros.listened import Listened
+from scara_ros.ros.motion_server import MotionServer
+from scara_ros.ros.serialized import SerializedJointState
+from scara_ros.ros.trajectory_controller import TrajectoryController
 
 SLIP_FRACTION = 0.9  # an achieved real-time factor below this share of the target: behind
 ANSWER_TIMEOUT_SEC = 5.0  # wall s a service waits for the physics loop to apply its command

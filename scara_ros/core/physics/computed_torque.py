@@ -10,7 +10,7 @@ feed it; :meth:`JointSample.at_rest` (zero rate and acceleration) holds a positi
 
 The loop holds the torque over each control step (zero-order hold) and steps the arm with
 a chosen stepper; :class:`SingleArmLoop` is the same loop for one arm in Python floats,
-the code a fleet runs compiled (:mod:`scara_ros.core.compiled_loop`).
+the code a fleet runs compiled (:mod:`scara_ros.core.physics.compiled_loop`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from scara_ros.core.dynamics import (
+from scara_ros.core.params import ParamSpec
+from scara_ros.core.physics.dynamics import (
     CosSin,
     Scalar,
     ScaraDynamics,
@@ -41,8 +42,14 @@ from scara_ros.core.dynamics import (
     solve_scara,
     stacked,
 )
-from scara_ros.core.integrators import RKAM, RKGM1, RKGM2, ParallelTwoStage, Stepper, get_stepper
-from scara_ros.core.params import ParamSpec
+from scara_ros.core.physics.integrators import (
+    RKAM,
+    RKGM1,
+    RKGM2,
+    ParallelTwoStage,
+    Stepper,
+    get_stepper,
+)
 from scara_ros.core.sample import JointSample
 
 CONTROL_PARAMS: tuple[ParamSpec, ...] = (
@@ -224,7 +231,7 @@ class SingleArmLoop:
 
 
 # The float path from here on is written for numba as well: models and gains by attribute,
-# tuples and floats, no generators (scara_ros.core.compiled_loop jits it for a fleet).
+# tuples and floats, no generators (scara_ros.core.physics.compiled_loop jits it for a fleet).
 
 
 def float_closed_loop_step(

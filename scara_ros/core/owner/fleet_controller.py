@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import queue
 
-from scara_ros.core.controller import ArmController, ArmSnapshot
-from scara_ros.core.fleet import FleetSimulation
-from scara_ros.core.limits import MotionLimits
+from scara_ros.core.motion.limits import MotionLimits
+from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot
+from scara_ros.core.physics.fleet_simulation import FleetSimulation
 
 
 class FleetController:

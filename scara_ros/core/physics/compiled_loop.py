@@ -2,10 +2,10 @@
 
 numpy pays its per-call cost (about 1 us) for each of the few hundred array operations of a
 batched step, whatever the number of arms: below 1 000 arms that overhead is the step's
-cost. Here the float path of :mod:`scara_ros.core.control` (the one a single arm runs, in
-Python floats) is compiled as it is: each of its functions is cloned into one namespace in
-which the functions it calls are their compiled versions, and its models, gains and
-formulas are handed over as named tuples of their constants. So each arm of a fleet steps
+cost. Here the float path of :mod:`scara_ros.core.physics.computed_torque` (the one a single
+arm runs, in Python floats) is compiled as it is: each of its functions is cloned into one
+namespace in which the functions it calls are their compiled versions, and its models, gains
+and formulas are handed over as named tuples of their constants. So each arm of a fleet steps
 by the very code of the single arm, to the bit (IEEE arithmetic, no fast-math, the same
 libm), in a loop compiled once per process (numba caches nothing for cloned functions).
 """
@@ -22,10 +22,10 @@ from typing import Any
 import numba
 import numpy as np
 
-from scara_ros.core import control, dynamics
-from scara_ros.core.control import ComputedTorqueGains
-from scara_ros.core.dynamics import ScaraDynamics
-from scara_ros.core.integrators import RKAM, RKGM1, RKGM2, get_stepper
+from scara_ros.core.physics import computed_torque, dynamics
+from scara_ros.core.physics.computed_torque import ComputedTorqueGains
+from scara_ros.core.physics.dynamics import ScaraDynamics
+from scara_ros.core.physics.integrators import RKAM, RKGM1, RKGM2, get_stepper
 
 _FLOAT_PATH = (
     dynamics.float_cos_sin,
@@ -37,18 +37,18 @@ _FLOAT_PATH = (
     dynamics._solve_block,
     dynamics.apply_scara,
     dynamics._apply_block,
-    control.torque_terms,
-    control.servo_accelerations,
-    control._saturated,
-    control._clipped,
-    control.held_torque_work,
-    control.float_closed_loop_step,
-    control._stage,
-    control._geometric_mean,
-    control._rk4_stage,
-    control._rk4_mean,
-    *control.FLOAT_STEPS.values(),
-    control.geometric_held_torque,
+    computed_torque.torque_terms,
+    computed_torque.servo_accelerations,
+    computed_torque._saturated,
+    computed_torque._clipped,
+    computed_torque.held_torque_work,
+    computed_torque.float_closed_loop_step,
+    computed_torque._stage,
+    computed_torque._geometric_mean,
+    computed_torque._rk4_stage,
+    computed_torque._rk4_mean,
+    *computed_torque.FLOAT_STEPS.values(),
+    computed_torque.geometric_held_torque,
 )
 
 
@@ -89,7 +89,7 @@ def _model(model: ScaraDynamics) -> Any:
 @cache
 def _compiled() -> dict[str, Callable[..., Any]]:
     """The float path's functions compiled, by name, with :func:`_run_arms`."""
-    namespace: dict[str, Any] = {**vars(dynamics), **vars(control)}
+    namespace: dict[str, Any] = {**vars(dynamics), **vars(computed_torque)}
     formulas = {"RKAM": constants(RKAM), "RKGM1": constants(RKGM1), "RKGM2": constants(RKGM2)}
     namespace.update(formulas)
     functions = (*_FLOAT_PATH, _run_arms)
@@ -130,13 +130,13 @@ def _run_arms(model, gains, step, references, q, qd, dt, torque, work):
 
 class CompiledLoop:
     """The closed loop of ``model`` under ``gains`` with ``integrator`` (a name of
-    :data:`scara_ros.core.control.FLOAT_STEPS`), compiled, for batches of arms."""
+    :data:`scara_ros.core.physics.computed_torque.FLOAT_STEPS`), compiled, for batches of arms."""
 
     def __init__(self, model: ScaraDynamics, gains: ComputedTorqueGains, integrator: str) -> None:
         get_stepper(integrator)  # ConfigError for an unknown name
         functions = _compiled()
         self._model, self._gains = _model(model), constants(gains)
-        self._step = functions[control.FLOAT_STEPS[integrator].__name__]
+        self._step = functions[computed_torque.FLOAT_STEPS[integrator].__name__]
         self._run = functions["_run_arms"]
 
     @classmethod

@@ -14,8 +14,8 @@ from typing import Any, NamedTuple
 import numpy as np
 import ruckig
 
-from scara_ros.core.limits import RUCKIG_MAX_DURATION, MotionLimits
-from scara_ros.core.model import JOINT_NAMES
+from scara_ros.core.arm.model import JOINT_NAMES
+from scara_ros.core.motion.limits import RUCKIG_MAX_DURATION, MotionLimits
 from scara_ros.core.sample import JointSample
 
 DOFS = len(JOINT_NAMES)

@@ -1,0 +1,2 @@
+"""Layer arm: the AdeptThree geometry, joint limits and kinematics (no ROS; imports only
+the foundation)."""
