@@ -10,8 +10,8 @@ from __future__ import annotations
 import math
 import os
 import sys
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +73,29 @@ def check_params(specs: Iterable[ParamSpec], values: Mapping[str, Any]) -> dict[
             raise ConfigError(f"parameter {spec.name} is not set ({spec.description})")
         checked[spec.name] = spec.check(values[spec.name])
     return checked
+
+
+def read_params(
+    specs: Sequence[ParamSpec], values: Mapping[str, Any], sizes: Mapping[str, int]
+) -> dict[str, Any]:
+    """Checked values by short name (after the last dot); a list parameter becomes a tuple of
+    ``sizes[short]`` floats, each element checked against the spec's bounds."""
+    checked = check_params(specs, values)
+    result = {}
+    for spec in specs:
+        short = spec.name.rsplit(".", 1)[-1]
+        value = checked[spec.name]
+        result[short] = _vector(spec, value, sizes[short]) if spec.kind is list else value
+    return result
+
+
+def _vector(spec: ParamSpec, value: list, size: int) -> tuple[float, ...]:
+    if len(value) != size:
+        raise ConfigError(f"{spec.name} = {value!r} must have {size} elements")
+    return tuple(
+        replace(spec, name=f"{spec.name}[{i}]", kind=float).check(element)
+        for i, element in enumerate(value)
+    )
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from scara_ros.core.physics.dynamics import columns
+from scara_ros.core.arrays import columns
 
 
 @dataclass(frozen=True, eq=False)

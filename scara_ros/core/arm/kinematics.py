@@ -29,42 +29,18 @@ from scara_ros.core.arm.model import (
     joint_error,
     joint_vector_error,
 )
+from scara_ros.core.arrays import Scalar, cos_sin
 from scara_ros.core.names import ELBOWS, IK_METHODS
 
 TWO_PI = 2.0 * np.pi
-_TAN_HALF_ANGLE_MIN_SIZE = 2048  # below this, np.cos and np.sin are faster (equal at 2000)
 _BATCH_CHUNK = 16384  # IK poses per numpy pass: 128 KiB temporaries, well inside an L2 cache
 _DISTANCE_TIE = 1e-9  # rad^2: branch distances to the seed this close tie; right wins
-
-Scalar = Any  # a Python float or bool (one pose), or an (N,) numpy array of them (a batch)
 
 
 def wrap_angle(angle: Any) -> np.ndarray:
     """Angle (rad) moved by whole turns into [-pi, pi]."""
     angle = np.asarray(angle, dtype=float)
     return angle - TWO_PI * np.rint(angle * (1.0 / TWO_PI))
-
-
-def cos_sin(angle: Any) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin of ``angle`` (rad); for batches as (1 - t^2, 2 t) / (1 + t^2), t = tan(angle/2).
-
-    numpy's float64 tan is SIMD-vectorised where its cos and sin are not (about 7x faster on
-    x86-64); the results match np.cos and np.sin to a few 1e-16 for any finite angle. Small
-    inputs, where call overhead dominates, use np.cos and np.sin.
-    """
-    if np.size(angle) < _TAN_HALF_ANGLE_MIN_SIZE:
-        return np.cos(angle), np.sin(angle)
-    shape = np.shape(angle)
-    t = np.multiply(angle, 0.5, out=np.empty(shape))
-    np.tan(t, out=t)
-    t_squared = np.multiply(t, t, out=np.empty(shape))
-    inverse = np.add(t_squared, 1.0, out=np.empty(shape))
-    np.divide(1.0, inverse, out=inverse)
-    cosine = np.subtract(1.0, t_squared, out=t_squared)
-    cosine *= inverse
-    t += t
-    t *= inverse
-    return cosine, t
 
 
 # --- elementwise primitives -------------------------------------------------------------------

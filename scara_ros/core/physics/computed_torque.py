@@ -22,25 +22,22 @@ from typing import Any
 
 import numpy as np
 
-from scara_ros.core.params import ParamSpec
+from scara_ros.core.arrays import Scalar, columns, stacked
+from scara_ros.core.params import ParamSpec, read_params
 from scara_ros.core.physics.dynamics import (
     CosSin,
-    Scalar,
     ScaraDynamics,
     Terms,
     acceleration_terms,
     apply_scara,
     array_cos_sin,
-    columns,
     float_cos_sin,
     joint_last,
     joint_major,
-    read_params,
     scara_acceleration_terms,
     scara_dynamics_terms,
     solve_dynamics,
     solve_scara,
-    stacked,
 )
 from scara_ros.core.physics.integrators import (
     RKAM,

@@ -52,17 +52,17 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from scara_ros.core.arm.kinematics import cos_sin as array_cos_sin
 from scara_ros.core.arm.model import load_model
+from scara_ros.core.arrays import Scalar, columns, stacked
+from scara_ros.core.arrays import cos_sin as array_cos_sin
 from scara_ros.core.params import (
     ConfigError,
     ParamSpec,
-    check_params,
     config_path,
     load_params_file,
+    read_params,
 )
 
-Scalar = Any  # a float, or an array of shape (...) for a batch of one joint's values
 CosSin = Callable[[Scalar], tuple[Scalar, Scalar]]
 Terms = tuple[Scalar, ...]
 
@@ -139,32 +139,9 @@ _VECTOR_SIZES = {
 }
 
 
-def read_params(
-    specs: Sequence[ParamSpec], values: Mapping[str, Any], sizes: Mapping[str, int]
-) -> dict[str, Any]:
-    """Checked values by short name (after the last dot); a list parameter becomes a tuple of
-    ``sizes[short]`` floats, each element checked against the spec's bounds."""
-    checked = check_params(specs, values)
-    result = {}
-    for spec in specs:
-        short = spec.name.rsplit(".", 1)[-1]
-        value = checked[spec.name]
-        result[short] = _vector(spec, value, sizes[short]) if spec.kind is list else value
-    return result
-
-
 def read_dynamics_params(values: Mapping[str, Any]) -> dict[str, Any]:
     """The checked ``dynamics.*`` values by short name (DYNAMICS_PARAMS); ConfigError if bad."""
     return read_params(DYNAMICS_PARAMS, values, _VECTOR_SIZES)
-
-
-def _vector(spec: ParamSpec, value: list, size: int) -> tuple[float, ...]:
-    if len(value) != size:
-        raise ConfigError(f"{spec.name} = {value!r} must have {size} elements")
-    return tuple(
-        replace(spec, name=f"{spec.name}[{i}]", kind=float).check(element)
-        for i, element in enumerate(value)
-    )
 
 
 def gravity_vector(params: Mapping[str, Any], prefix: str) -> np.ndarray:
@@ -402,24 +379,6 @@ def acceleration_terms(
     """Forward dynamics per joint component (floats or arrays): M^-1 (tau - bias)."""
     inertia, bias = model.dynamics_terms(cos_sin, q, qd)
     return solve_dynamics(inertia, bias, tau)
-
-
-def columns(x: Any, axis: int = -1) -> tuple[np.ndarray, ...]:
-    """The joint components of an array whose joint axis is ``axis``: views."""
-    x = np.asarray(x, dtype=float)
-    leading = (slice(None),) * (axis % x.ndim)
-    return tuple(x[(*leading, joint)] for joint in range(x.shape[axis]))
-
-
-def stacked(components: Sequence[Scalar], axis: int = -1) -> np.ndarray:
-    """Array with joint axis ``axis`` from joint components (broadcast if shapes differ);
-    stored joint-major (a transposed view unless ``axis`` is 0)."""
-    if len({np.shape(c) for c in components}) > 1:
-        components = np.broadcast_arrays(*components)
-    joint_major = np.array(components)
-    order = list(range(1, joint_major.ndim))
-    order.insert(axis % joint_major.ndim, 0)
-    return joint_major.transpose(order)
 
 
 def joint_major(x: Any) -> np.ndarray:
