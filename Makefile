@@ -52,6 +52,7 @@ $(VENV)/.scara_ros: $(VENV)/.scara_interfaces $(VENV)/.control_msgs setup.py set
 lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports --no-cache  # the layers' import contracts in .importlinter
 
 test: setup lint browser
 	$(BIN)/python -m pytest
