@@ -12,8 +12,9 @@ import threading
 import time
 from pathlib import Path
 
-from scara_ros.nodes.joint_simulator import PARAMS_FILES, JointSimulatorNode, executor
+from scara_ros.nodes.joint_simulator import JointSimulatorNode, executor
 from scara_ros.ros.params import run
+from scara_ros.ros.simulator_settings import PARAMS_FILES
 
 POLL_SEC = 0.02
 

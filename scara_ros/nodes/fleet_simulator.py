@@ -33,13 +33,6 @@ from scara_ros.core.params import ConfigError, ParamSpec, StringList
 from scara_ros.core.physics.fleet_simulation import FleetSimulation
 from scara_ros.core.urdf import robot_urdf
 from scara_ros.dds import FLEET_PROFILE
-from scara_ros.nodes.joint_simulator import (
-    GIL_SWITCH_INTERVAL,
-    PARAMS_FILES,
-    SIMULATOR_PARAMS,
-    LiveSettings,
-    dynamics,
-)
 from scara_ros.ros.arm_interface import (
     ArmInterface,
     answer,
@@ -48,6 +41,13 @@ from scara_ros.ros.arm_interface import (
 )
 from scara_ros.ros.executor import PoolExecutor
 from scara_ros.ros.params import apply_live, declare, run
+from scara_ros.ros.simulator_settings import (
+    GIL_SWITCH_INTERVAL,
+    PARAMS_FILES,
+    SIMULATOR_PARAMS,
+    LiveSettings,
+    dynamics,
+)
 
 ARMS = ParamSpec(
     "arms", "namespaces of the arms, relative to the node's", kind=StringList, read_only=True

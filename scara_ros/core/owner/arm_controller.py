@@ -12,6 +12,14 @@ time over; preempted by a newer goal, a trajectory, a velocity command or a rese
 simulation stopped); or canceled (a cancel brakes the reference within the limits, and the
 goal is canceled once that is at rest). Every new motion starts from the current reference,
 so a preemption keeps the reference smooth. Joint vectors are (rad, rad, m, rad).
+
+The controller drives any :class:`SimulatedArm`: one :class:`ArmSimulation`, or one arm of a
+fleet (``FleetArm``). A tick is two halves for the fleet's sake: ``start_tick`` hands the
+arm its steps and ``finish_tick`` judges the goal from the state they reached. A single arm
+integrates in the first half; a fleet's arm, inside ``FleetSimulation.batch()``, only
+schedules its steps, and all arms are integrated together when the batch closes, between
+the halves (:class:`~scara_ros.core.owner.fleet_controller.FleetController`). :meth:`tick`
+runs both halves at once.
 """
 
 from __future__ import annotations
@@ -22,7 +30,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -34,11 +42,42 @@ from scara_ros.core.motion.reference import MotionSource
 from scara_ros.core.motion.velocity_follower import VelocityFollower
 from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.physics.computed_torque import ComputedTorqueGains
-from scara_ros.core.physics.simulation import ArmSimulation, SimulationSettings, fault_reason
+from scara_ros.core.physics.simulation import (
+    Reference,
+    SimulationSettings,
+    fault_reason,
+)
 from scara_ros.core.sample import JointSample
 
-if TYPE_CHECKING:
-    from scara_ros.core.physics.fleet_simulation import FleetArm
+
+class SimulatedArm(Protocol):
+    """What the owner needs of a simulated arm (an ArmSimulation or a fleet's FleetArm).
+
+    ``advance`` steps it ``steps`` times tracking a reference or holding its last command,
+    and says '' or why it stopped (a fleet's arm inside a batch: once the batch closes);
+    ``failure`` is that reason, set by the owner on a fault of its own; ``at_fixed_point``
+    the steps of a batch that leave the held arm unchanged (0: unknown).
+    """
+
+    failure: str
+
+    @property
+    def settings(self) -> SimulationSettings: ...
+
+    @property
+    def time(self) -> float: ...
+
+    @property
+    def at_fixed_point(self) -> int: ...
+
+    @property
+    def state(self) -> tuple[list[float], list[float], list[float]]: ...
+
+    def reset(self) -> None: ...
+
+    def reconfigure(self, gains: ComputedTorqueGains, settings: SimulationSettings) -> None: ...
+
+    def advance(self, steps: int, reference: Reference | None = None) -> str: ...
 
 
 class Ticket:
@@ -173,12 +212,11 @@ Inbox = queue.SimpleQueue  # of Command, or None to wake the loop
 
 
 class ArmController:
-    """Owns one :class:`ArmSimulation` (or one arm of a fleet) and its motion under
-    ``limits``; see the module."""
+    """Owns one :class:`SimulatedArm` and its motion under ``limits``; see the module."""
 
     def __init__(
         self,
-        simulation: ArmSimulation | FleetArm,
+        simulation: SimulatedArm,
         limits: MotionLimits,
         inbox: Inbox | None = None,
     ) -> None:
@@ -188,7 +226,8 @@ class ArmController:
             VelocityFollower(limits, simulation.settings.dt), simulation.state[0]
         )
         self.paused = False
-        self._stepping = self._tracking = False  # within a tick: stepped, along a reference
+        # between a tick's halves: whether the arm was handed steps, and along a reference
+        self._stepping = self._tracking = False
         self._inbox: Inbox = queue.SimpleQueue() if inbox is None else inbox
         self._active: _ActiveGoal | None = None
         self._publish()
@@ -252,9 +291,9 @@ class ArmController:
         return self.finish_tick()
 
     def start_tick(self, steps: int) -> None:
-        """The first half of stepping in :meth:`tick`, after its commands: hand the
-        simulation ``steps`` steps unless paused (an arm of a fleet integrates them, with the
-        others, before :meth:`finish_tick`)."""
+        """The first half of :meth:`tick`, after its commands: hand the arm ``steps`` steps
+        unless paused (a fleet's arm integrates them with the others when the fleet's batch
+        closes, before :meth:`finish_tick`; see the module)."""
         self._stepping = not self.paused and self._guarded(self._start_advance, steps) is None
 
     def finish_tick(self) -> ArmSnapshot:

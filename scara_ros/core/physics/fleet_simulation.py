@@ -3,10 +3,11 @@
 A :class:`FleetSimulation` holds the joint states of N arms as (N, 4) arrays and advances
 every arm that moves with one call of a :class:`CompiledLoop` per tick (all its steps): the
 single arm's closed loop (:class:`ArmSimulation`'s), compiled, so each arm's states are the
-single arm's to the bit; the same energy guard, applied to each arm alone: an arm that
-blows up stops, holds its last finite state and reports why; the others go on. Each arm has
-a :class:`FleetArm` view with the interface of :class:`ArmSimulation`, so one
-:class:`ArmController` per arm drives it unchanged.
+single arm's to the bit; the same energy guard (:mod:`simulation`'s functions), applied to
+each arm alone: an arm that blows up stops, holds its last finite state and reports why; the
+others go on. Each arm has a :class:`FleetArm` view with what an owner needs of a simulated
+arm (``SimulatedArm`` in :mod:`scara_ros.core.owner.arm_controller`, which
+:class:`ArmSimulation` has too), so one ``ArmController`` per arm drives it unchanged.
 
 A tick has two phases: inside :meth:`FleetSimulation.batch`, each arm's ``advance`` only
 samples its reference for the coming steps; leaving it integrates them all at once.
@@ -20,15 +21,19 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from scara_ros.core.arrays import columns, cos_sin
 from scara_ros.core.params import ConfigError
 from scara_ros.core.physics.compiled_loop import CompiledLoop
 from scara_ros.core.physics.computed_torque import ComputedTorqueGains
-from scara_ros.core.physics.dynamics import ScaraDynamics, kinetic_energy, potential_energy
+from scara_ros.core.physics.dynamics import ScaraDynamics
 from scara_ros.core.physics.simulation import (
     Reference,
     SimulationSettings,
     blow_up_reason,
+    check_same_step,
+    energy,
     fault_reason,
+    holds_fixed_point,
 )
 
 
@@ -83,8 +88,7 @@ class FleetSimulation:
 
     def reconfigure(self, gains: ComputedTorqueGains, settings: SimulationSettings) -> None:
         """Use ``gains`` and ``settings`` (the same ``dt``) for every arm from the next step."""
-        if settings.dt != self.settings.dt:
-            raise ConfigError(f"dt = {settings.dt} s: the step cannot change while running")
+        check_same_step(self.settings, settings)
         self.loop = CompiledLoop.prepared(self.model, gains, settings.integrator)
         self.gains, self.settings = gains, settings
         self.at_fixed_point[:] = 0
@@ -104,7 +108,7 @@ class FleetSimulation:
         each step) or holding its last command: in this batch, or at once outside one."""
         if self.failure[arm]:
             return
-        if reference is None and self.at_fixed_point[arm] == steps:
+        if holds_fixed_point(reference, self.at_fixed_point[arm], steps):
             self.time[arm] += steps * self.settings.dt  # the held arm would not change
             return
         try:
@@ -116,6 +120,10 @@ class FleetSimulation:
         if not self._batching:
             scheduled, self._scheduled = self._scheduled, {}
             self._integrate(scheduled)
+
+    def _energy(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """(n,) kinetic plus potential energy of arms at ``q``, ``qd`` (n, 4) (J)."""
+        return energy(self.model, columns(q), columns(qd), cos_sin)
 
     def _sampled(self, arm: int, steps: int, reference: Reference) -> np.ndarray:
         """(steps, 3, 4) reference positions, rates and accelerations at each step start."""
@@ -140,7 +148,7 @@ class FleetSimulation:
         q0, qd0 = self.q[arms], self.qd[arms]
         with np.errstate(all="ignore"):  # a blow-up is caught below, per arm
             q, qd, torque, work = self.loop.run(references, q0, qd0, self.settings.dt)
-            gain = _energy(self.model, q, qd) - _energy(self.model, q0, qd0) - work
+            gain = self._energy(q, qd) - self._energy(q0, qd0) - work
         for i, arm in enumerate(arms.tolist()):
             reason = blow_up_reason(
                 self.time[arm], q[i].tolist(), qd[i].tolist(), gain[i].item, self.settings
@@ -156,13 +164,8 @@ class FleetSimulation:
             self.time[arm] += steps * self.settings.dt
 
 
-def _energy(model: ScaraDynamics, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """(n,) kinetic plus potential energy of each arm (J)."""
-    return kinetic_energy(model, q, qd) + potential_energy(model, q)
-
-
 class FleetArm:
-    """One arm of a :class:`FleetSimulation`, with the interface of ArmSimulation."""
+    """One arm of a :class:`FleetSimulation`, a ``SimulatedArm`` as :class:`ArmSimulation` is."""
 
     def __init__(self, fleet: FleetSimulation, index: int) -> None:
         self.fleet, self.index = fleet, index

@@ -17,9 +17,15 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from scara_ros.core.arrays import Scalar
 from scara_ros.core.params import ConfigError, ParamSpec, check_params
 from scara_ros.core.physics.computed_torque import ZERO, ComputedTorqueGains, SingleArmLoop
-from scara_ros.core.physics.dynamics import ScaraDynamics, float_cos_sin, kinetic_energy_terms
+from scara_ros.core.physics.dynamics import (
+    CosSin,
+    ScaraDynamics,
+    float_cos_sin,
+    kinetic_energy_terms,
+)
 from scara_ros.core.physics.integrators import STEPPERS, get_stepper
 
 SIMULATION_PARAMS: tuple[ParamSpec, ...] = (
@@ -84,10 +90,16 @@ def make_loop(
     return SingleArmLoop(model, gains, q, qd, integrator)
 
 
-def energy(model: ScaraDynamics, q: Sequence[float], qd: Sequence[float]) -> float:
-    """Kinetic plus potential energy of the arm (J)."""
-    kinetic = kinetic_energy_terms(model.inertia_terms(float_cos_sin, q), qd)
-    return kinetic + model.potential_energy_terms(float_cos_sin, q)
+def energy(
+    model: ScaraDynamics,
+    q: Sequence[Scalar],
+    qd: Sequence[Scalar],
+    cos_sin: CosSin = float_cos_sin,
+) -> Scalar:
+    """Kinetic plus potential energy (J) of one arm (lists of 4 floats), or, with the arrays'
+    ``cos_sin``, of many arms from their joint components (arrays (n,) each)."""
+    kinetic = kinetic_energy_terms(model.inertia_terms(cos_sin, q), qd)
+    return kinetic + model.potential_energy_terms(cos_sin, q)
 
 
 class ArmSimulation:
@@ -111,8 +123,7 @@ class ArmSimulation:
     def reconfigure(self, gains: ComputedTorqueGains, settings: SimulationSettings) -> None:
         """Use ``gains`` and ``settings`` (the same ``dt``) from the next step on; the state,
         the reference and the time go on."""
-        if settings.dt != self.settings.dt:
-            raise ConfigError(f"dt = {settings.dt} s: the step cannot change while running")
+        check_same_step(self.settings, settings)
         loop = self.loop
         self.gains, self.settings = gains, settings
         self.loop = make_loop(self.model, gains, settings.integrator, loop.q, loop.qd)
@@ -146,7 +157,7 @@ class ArmSimulation:
         """
         if self.failure:
             return self.failure
-        if reference is None and self.at_fixed_point == steps:
+        if holds_fixed_point(reference, self.at_fixed_point, steps):
             self.time += steps * self.settings.dt
             return ""
         loop = self.loop
@@ -182,6 +193,21 @@ class ArmSimulation:
             loop.command(*reference(self.time + step * dt))
             work += loop.run(1, dt)
         return work
+
+
+# --- the guard, the same for one arm and for each arm of a fleet ---------------------------
+
+
+def check_same_step(settings: SimulationSettings, new: SimulationSettings) -> None:
+    """Raise ConfigError unless ``new`` keeps the ``dt`` of ``settings``."""
+    if new.dt != settings.dt:
+        raise ConfigError(f"dt = {new.dt} s: the step cannot change while running")
+
+
+def holds_fixed_point(reference: Reference | None, at_fixed_point: int, steps: int) -> bool:
+    """True if ``steps`` steps would leave a held arm (no ``reference``) as it is: its last
+    batch of as many steps did (``at_fixed_point``), so only its time need advance."""
+    return reference is None and at_fixed_point == steps
 
 
 def fault_reason(time: float, error: Exception) -> str:
