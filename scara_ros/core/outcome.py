@@ -1,4 +1,5 @@
-"""How the core reports the end of a request: an error code and a reason (no ROS)."""
+"""How the core and the nodes report a refusal or the end of a request: an error code and a
+reason (no ROS)."""
 
 from __future__ import annotations
 
@@ -26,7 +27,38 @@ class ErrorCode(IntEnum):
 
 
 @dataclass(frozen=True, eq=False)
-class Outcome:
+class Verdict:
+    """The one failure vocabulary of core and nodes: ``code`` and ``reason``.
+
+    SUCCESSFUL with '' (or what was done), else the error code and why: the problem, the
+    limit, in the request's own values. A check returns one; a function that yields a value
+    returns the value or the Verdict that refuses it (never a bare string); plans and outcomes
+    are Verdicts with more fields.
+    """
+
+    code: ErrorCode
+    reason: str
+
+    @property
+    def success(self) -> bool:
+        return self.code == ErrorCode.SUCCESSFUL
+
+
+ACCEPTED = Verdict(ErrorCode.SUCCESSFUL, "")
+
+
+class RefusedError(Exception):
+    """A refusal raised where an exception is the right tool: from deep in a computation (the
+    planner's checks) or a handler's parsing, up to the one place that turns it into a
+    result. ``verdict`` is that result; the message is its reason."""
+
+    def __init__(self, reason: str, code: ErrorCode = ErrorCode.INVALID_GOAL) -> None:
+        super().__init__(reason)
+        self.verdict = Verdict(code, reason)
+
+
+@dataclass(frozen=True, eq=False)
+class Outcome(Verdict):
     """How a command or goal ended: ``code`` and ``reason`` ('' or what, and which limit).
 
     ``time`` (s) is the simulated time then and ``position`` (rad, rad, m, rad) where the arm
@@ -34,16 +66,10 @@ class Outcome:
     waypoints.
     """
 
-    code: ErrorCode
-    reason: str
     time: float
     position: tuple[float, ...]
     max_tracking_error: float = 0.0
     late: tuple = ()
-
-    @property
-    def success(self) -> bool:
-        return self.code == ErrorCode.SUCCESSFUL
 
     @property
     def canceled(self) -> bool:

@@ -14,6 +14,7 @@ from sensor_msgs.msg import JointState
 from scara_interfaces.srv import SolveFK, SolveIK
 from scara_ros.core.arm.kinematics import forward
 from scara_ros.core.arm.model import JOINT_NAMES, ScaraModel, model_params
+from scara_ros.core.outcome import Verdict
 from scara_ros.ros.convert import joint_vector, solve_pose
 from scara_ros.ros.params import apply_live, declare, run
 
@@ -36,9 +37,9 @@ class IKServiceNode(Node):
 
     def solve_ik(self, request: SolveIK.Request, response: SolveIK.Response) -> SolveIK.Response:
         """Joint values that put the tool at the requested position and yaw."""
-        seed, problem = joint_vector(self.model, request.seed, "seed", allow_empty=True)
-        if problem:
-            return _refuse(response, problem)
+        seed = joint_vector(self.model, request.seed, "seed", allow_empty=True)
+        if isinstance(seed, Verdict):
+            return _refuse(response, seed.reason)
         q, problem = solve_pose(
             self.model, request.position, request.yaw, request.elbow, request.method, seed
         )
@@ -51,9 +52,9 @@ class IKServiceNode(Node):
 
     def solve_fk(self, request: SolveFK.Request, response: SolveFK.Response) -> SolveFK.Response:
         """Tool position and yaw of the requested joint values."""
-        q, problem = joint_vector(self.model, request.positions, "positions")
-        if problem:
-            return _refuse(response, problem)
+        q = joint_vector(self.model, request.positions, "positions")
+        if isinstance(q, Verdict):
+            return _refuse(response, q.reason)
         position, yaw = forward(self.model, q)
         response.success = True
         response.position.x, response.position.y, response.position.z = position.tolist()

@@ -29,6 +29,7 @@ from scara_ros.core.arm.kinematics import (
     tool_quaternion,
 )
 from scara_ros.core.arm.model import JOINT_NAMES, ScaraModel, model_params
+from scara_ros.core.outcome import Verdict
 from scara_ros.core.params import ParamSpec
 from scara_ros.ros.convert import joint_state_arrays, joint_vector
 from scara_ros.ros.params import apply_live, declare, run
@@ -71,8 +72,8 @@ class JacobianNode(Node):
     def on_joint_state(self, msg: JointState) -> None:
         """Publish the tool pose and twist (base frame, at the tool point) of ``msg``."""
         arrays = joint_state_arrays(msg)
-        if isinstance(arrays, str):
-            self.get_logger().warn(arrays, throttle_duration_sec=5.0)
+        if isinstance(arrays, Verdict):
+            self.get_logger().warn(arrays.reason, throttle_duration_sec=5.0)
             return
         q, qd = arrays
         v = geometric_jacobian(self.model, q) @ qd
@@ -121,10 +122,10 @@ class JacobianNode(Node):
         self, request: ComputeJacobian.Request, response: ComputeJacobian.Response
     ) -> ComputeJacobian.Response:
         """The seed's 6x4 Jacobian, its 3x3 direct block and measures of conditioning."""
-        q, problem = joint_vector(self.model, request.positions, "positions")
-        if problem:
+        q = joint_vector(self.model, request.positions, "positions")
+        if isinstance(q, Verdict):
             response.success = False
-            response.message = problem
+            response.message = q.reason
             return response
         response.success = True
         response.jacobian = tool_jacobian(self.model, q).ravel().tolist()

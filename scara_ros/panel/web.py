@@ -22,14 +22,11 @@ from scara_interfaces.srv import SolveFK, SolveIK
 from scara_ros.core.arm.kinematics import ELBOWS, IK_METHODS, forward, link_points
 from scara_ros.core.arm.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_vector_error
 from scara_ros.core.motion.planner import MODES
+from scara_ros.core.outcome import RefusedError  # page input that cannot be sent, and why
 from scara_ros.panel.bridge import ArmBridge
 
 STATE_PERIOD_SEC = 1.0 / 30.0  # the page redraws with every state
 STATIC = files("scara_ros.panel") / "static"
-
-
-class RefusedError(ValueError):
-    """Page input that cannot be sent: the message says why, as the services would."""
 
 
 def make_app(bridge: ArmBridge, model: ScaraModel) -> web.Application:

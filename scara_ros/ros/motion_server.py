@@ -15,6 +15,7 @@ physics loop, so no trajectory stalls it) and hands one command to the
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -29,7 +30,7 @@ from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_ros.core.arm.model import JOINT_NAMES
 from scara_ros.core.motion.limits import effective_velocity_scaling
 from scara_ros.core.motion.planner import MODES, plan_move, plan_waypoints
-from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.core.outcome import ErrorCode, Outcome, Verdict
 from scara_ros.core.owner.arm_controller import (
     ArmController,
     ArmSnapshot,
@@ -37,7 +38,7 @@ from scara_ros.core.owner.arm_controller import (
     Planned,
     Ticket,
 )
-from scara_ros.ros.convert import joint_vector, solve_pose
+from scara_ros.ros.convert import joint_order, joint_vector, solve_pose
 from scara_ros.ros.executor import Handover
 from scara_ros.ros.goals import AcceptedGoals
 
@@ -70,37 +71,37 @@ class MotionServer:
 
     # --- goals -------------------------------------------------------------------------------
 
-    def goal_of(self, request, snapshot: ArmSnapshot) -> MoveGoal | str:
-        """The joint target of a MoveJoints or MoveToPose request, or why it is refused."""
+    def goal_of(self, request, snapshot: ArmSnapshot) -> MoveGoal | Verdict:
+        """The joint target of a MoveJoints or MoveToPose request, or its refusal."""
         if snapshot.stopped:
-            return snapshot.stopped
+            return Verdict(ErrorCode.STOPPED, snapshot.stopped)
         mode = request.mode or MODES[0]
         if mode not in MODES:
-            return f"unknown mode {request.mode!r}, expected one of {', '.join(MODES)}"
+            return _invalid(f"unknown mode {request.mode!r}, expected one of {', '.join(MODES)}")
         scaling, problem = effective_velocity_scaling(request.velocity_scaling)
         if problem:
-            return problem
+            return _invalid(problem)
         model = snapshot.limits.model
         if isinstance(request, MoveJoints.Goal):
-            target, problem = joint_vector(model, request.positions, "positions")
-            return problem or MoveGoal(target, mode, scaling)
+            target = joint_vector(model, request.positions, "positions")
+            return target if isinstance(target, Verdict) else MoveGoal(target, mode, scaling)
         seed = list(snapshot.position)
         q, problem = solve_pose(model, request.position, request.yaw, request.elbow, seed=seed)
-        return problem or MoveGoal(np.array(q), mode, scaling)
+        return _invalid(problem) if problem else MoveGoal(np.array(q), mode, scaling)
 
     def check_goal(self, request) -> GoalResponse:
         """Accept a goal that can be planned from the reference now; keep the goal and its
         plan (one IK per MoveToPose) for :meth:`start`."""
         snapshot = self.arm.snapshot
         goal = self.goal_of(request, snapshot)
-        if not isinstance(goal, str):
+        if not isinstance(goal, Verdict):
             current = snapshot.reference
             result = plan_move(snapshot.limits, current, goal.target, goal.mode, goal.scaling)
             if result.success:
                 self.checked[id(request)] = (request, goal, Planned(result, current))
                 return GoalResponse.ACCEPT
-            goal = result.reason
-        self.node.get_logger().warn(f"goal rejected: {goal}")
+            goal = result
+        self.node.get_logger().warn(f"goal rejected: {goal.reason}")
         return GoalResponse.REJECT
 
     def start(self, handle: ServerGoalHandle) -> None:
@@ -147,15 +148,15 @@ class MotionServer:
         """
         snapshot = self.arm.snapshot
         problem = snapshot.stopped
-        order = _joint_order(list(msg.joint_names))
-        if not problem and isinstance(order, str):
-            problem = order
+        order = _joint_order(msg.joint_names)
+        if not problem and isinstance(order, Verdict):
+            problem = order.reason
         waypoints = [np.asarray(p.positions, dtype=float) for p in msg.points]
         if not problem and (not waypoints or any(w.shape != (4,) for w in waypoints)):
             problem = "every point needs 4 positions"
         velocities = _point_velocities(msg.points)
-        if not problem and isinstance(velocities, str):
-            problem = velocities
+        if not problem and isinstance(velocities, Verdict):
+            problem = velocities.reason
         if problem:
             self._warn_trajectory(problem)
             return
@@ -196,9 +197,9 @@ class MotionServer:
 
     def on_velocity(self, msg: JointState) -> None:
         """Follow commanded joint velocities until they stop for the configured timeout."""
-        order = _joint_order(list(msg.name))
+        order = _joint_order(msg.name)
         velocity = np.asarray(msg.velocity, dtype=float)
-        problem = self.arm.snapshot.stopped or (order if isinstance(order, str) else "")
+        problem = self.arm.snapshot.stopped or (order.reason if isinstance(order, Verdict) else "")
         if not problem and velocity.shape != (4,):
             problem = f"{velocity.size} velocities for 4 joints"
         if problem:
@@ -227,23 +228,24 @@ def _late_summary(late: tuple, count: int) -> str:
     )
 
 
-def _point_velocities(points: list[JointTrajectoryPoint]) -> np.ndarray | str | None:
-    """The points' velocities (M, 4), None if no point gives any, or what is wrong."""
+def _point_velocities(points: list[JointTrajectoryPoint]) -> np.ndarray | Verdict | None:
+    """The points' velocities (M, 4), None if no point gives any, or their refusal."""
     counts = [len(point.velocities) for point in points]
     if not any(counts):
         return None
     if any(count != 4 for count in counts):
-        return "velocities must be given for all 4 joints of every point, or for none"
+        return _invalid("velocities must be given for all 4 joints of every point, or for none")
     return np.array([point.velocities for point in points], dtype=float)
 
 
-def _joint_order(names: list[str]) -> list[int] | str:
-    """Indices that reorder values given for ``names`` into joint1..joint4 (empty: as is)."""
-    if not names:
-        return list(range(len(JOINT_NAMES)))
-    if sorted(names) != sorted(JOINT_NAMES):
-        return f"joint names {names} must be {', '.join(JOINT_NAMES)}"
-    return [names.index(name) for name in JOINT_NAMES]
+def _joint_order(names: Sequence[str]) -> list[int] | Verdict:
+    """The topics' joint order: the one rule (:func:`joint_order`, all four joints), and
+    empty names meaning joint1..joint4 as they are."""
+    return joint_order(names) if names else list(range(len(JOINT_NAMES)))
+
+
+def _invalid(reason: str) -> Verdict:
+    return Verdict(ErrorCode.INVALID_GOAL, reason)
 
 
 def _action(handle: ServerGoalHandle):

@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 from array import array
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -40,19 +39,11 @@ from scara_ros.core.motion.joint_trajectory import (
     TrajectoryPoints,
     check_points,
 )
-from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.core.outcome import ErrorCode, Outcome, Verdict
 from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot, Ticket
-from scara_ros.ros.convert import set_time
+from scara_ros.ros.convert import joint_order, set_time
 from scara_ros.ros.goals import AcceptedGoals
 from scara_ros.ros.listened import Listened
-
-
-@dataclass(frozen=True)
-class Refusal:
-    """Why a trajectory cannot be followed: a FollowJointTrajectory error code and reason."""
-
-    code: ErrorCode
-    reason: str
 
 
 class TrajectoryController:
@@ -103,38 +94,38 @@ class TrajectoryController:
 
     # --- goals -------------------------------------------------------------------------------
 
-    def goal_of(self, request: FollowJointTrajectory.Goal) -> TrajectoryGoal | Refusal:
+    def goal_of(self, request: FollowJointTrajectory.Goal) -> TrajectoryGoal | Verdict:
         """The checked goal of a request, or its refusal."""
         snapshot, settings = self.arm.snapshot, self.settings()
         if snapshot.stopped:
-            return Refusal(ErrorCode.INVALID_GOAL, snapshot.stopped)
+            return Verdict(ErrorCode.INVALID_GOAL, snapshot.stopped)
         if request.multi_dof_trajectory.points:
-            return Refusal(ErrorCode.INVALID_JOINTS, "the arm has no multi-DOF joints")
+            return Verdict(ErrorCode.INVALID_JOINTS, "the arm has no multi-DOF joints")
         points = self.points_of(request.trajectory, snapshot, settings)
-        if isinstance(points, Refusal):
+        if isinstance(points, Verdict):
             return points
         path = _tolerances(request.path_tolerance, settings.path)
         goal = _tolerances(request.goal_tolerance, settings.goal)
-        if isinstance(path, Refusal) or isinstance(goal, Refusal):
-            return path if isinstance(path, Refusal) else goal
+        if isinstance(path, Verdict) or isinstance(goal, Verdict):
+            return path if isinstance(path, Verdict) else goal
         goal_time = _seconds(request.goal_time_tolerance) or settings.goal_time
         return self.timed(request.trajectory, points, path, goal, goal_time)
 
     def points_of(
         self, trajectory: JointTrajectory, snapshot: ArmSnapshot, settings: ControllerSettings
-    ) -> TrajectoryPoints | Refusal:
+    ) -> TrajectoryPoints | Verdict:
         """The trajectory's points for joint1..joint4 (missing joints hold), or a refusal."""
         names = list(trajectory.joint_names)
-        order = _joint_order(names, settings.allow_partial_joints_goal)
-        if isinstance(order, Refusal):
+        order = joint_order(names, settings.allow_partial_joints_goal, "allow_partial_joints_goal")
+        if isinstance(order, Verdict):
             return order
         if not trajectory.points:
-            return Refusal(ErrorCode.INVALID_GOAL, "the trajectory has no points")
+            return Verdict(ErrorCode.INVALID_GOAL, "the trajectory has no points")
         fields = []
         for field in ("positions", "velocities", "accelerations"):
             values = _field(trajectory.points, field, len(names))
-            if isinstance(values, str):
-                return Refusal(ErrorCode.INVALID_GOAL, values)
+            if isinstance(values, Verdict):
+                return values
             fields.append(values)
         held = (snapshot.reference.position, np.zeros(4), np.zeros(4))
         positions, velocities, accelerations = (
@@ -142,11 +133,11 @@ class TrajectoryController:
             for values, rest in zip(fields, held, strict=True)
         )
         if positions is None:
-            return Refusal(ErrorCode.INVALID_GOAL, "every point needs positions")
+            return Verdict(ErrorCode.INVALID_GOAL, "every point needs positions")
         times = np.array([_seconds(p.time_from_start) for p in trajectory.points])
         points = TrajectoryPoints(times, positions, velocities, accelerations)
         checked = check_points(snapshot.limits.model, points)
-        return points if checked.success else Refusal(checked.code, checked.reason)
+        return points if checked.success else checked
 
     def timed(
         self,
@@ -155,7 +146,7 @@ class TrajectoryController:
         path: Tolerances,
         goal: Tolerances,
         goal_time: float,
-    ) -> TrajectoryGoal | Refusal:
+    ) -> TrajectoryGoal | Verdict:
         """The goal starting at ``header.stamp`` (zero: now); points already past are
         dropped; OLD_HEADER_TIMESTAMP if none is left, INVALID_GOAL if it would end later
         than ``motion.max_duration`` from now."""
@@ -167,7 +158,7 @@ class TrajectoryController:
             future = points.times + delay > 0.0
             if not future.any():
                 ended = -(points.times[-1] + delay)
-                return Refusal(
+                return Verdict(
                     ErrorCode.OLD_HEADER_TIMESTAMP,
                     f"the trajectory ended {ended:.3f} s ago (header.stamp {stamp:.3f} s)",
                 )
@@ -180,7 +171,7 @@ class TrajectoryController:
             delay = 0.0
         longest = self.arm.snapshot.limits.max_duration
         if delay + points.times[-1] > longest:
-            return Refusal(
+            return Verdict(
                 ErrorCode.INVALID_GOAL,
                 f"the trajectory ends {delay + points.times[-1]:g} s from now, beyond"
                 f" motion.max_duration = {longest:g} s",
@@ -192,7 +183,7 @@ class TrajectoryController:
     def check_goal(self, request: FollowJointTrajectory.Goal) -> GoalResponse:
         """Accept every goal; one that cannot be followed is aborted with its error code."""
         goal = self.goal_of(request)
-        if isinstance(goal, Refusal):
+        if isinstance(goal, Verdict):
             self.node.get_logger().warn(f"follow_joint_trajectory refused: {goal.reason}")
         self.checked[id(request)] = (request, goal)
         return GoalResponse.ACCEPT
@@ -201,7 +192,7 @@ class TrajectoryController:
         request, goal = self.checked.pop(id(handle.request), (None, None))
         if request is not handle.request:
             goal = self.goal_of(handle.request)
-        if isinstance(goal, Refusal):
+        if isinstance(goal, Verdict):
             snapshot = self.arm.snapshot
             outcome = Outcome(goal.code, goal.reason, snapshot.time, snapshot.position)
             ticket = Ticket.ended(outcome)
@@ -238,9 +229,9 @@ class TrajectoryController:
         settings = self.settings()
         points = self.points_of(msg, self.arm.snapshot, settings)
         goal = points
-        if not isinstance(points, Refusal):
+        if not isinstance(points, Verdict):
             goal = self.timed(msg, points, settings.path, settings.goal, settings.goal_time)
-        if isinstance(goal, Refusal):
+        if isinstance(goal, Verdict):
             self.node.get_logger().warn(
                 f"joint_trajectory refused: {goal.reason}", throttle_duration_sec=1.0
             )
@@ -285,29 +276,15 @@ class TrajectoryController:
         return response
 
 
-def _joint_order(names: list[str], allow_partial: bool) -> list[int | None] | Refusal:
-    """For joint1..joint4, the index of its values in ``names`` (None: not given)."""
-    unknown = [name for name in names if name not in JOINT_NAMES]
-    if unknown or len(set(names)) != len(names):
-        reason = f"joint names {names} must be distinct names of {', '.join(JOINT_NAMES)}"
-        return Refusal(ErrorCode.INVALID_JOINTS, reason)
-    missing = [name for name in JOINT_NAMES if name not in names]
-    if missing and not allow_partial:
-        return Refusal(
-            ErrorCode.INVALID_JOINTS,
-            f"the goal leaves out {', '.join(missing)} and allow_partial_joints_goal is false",
-        )
-    return [names.index(name) if name in names else None for name in JOINT_NAMES]
-
-
-def _field(points, field: str, count: int) -> np.ndarray | str | None:
-    """(M, count) values of ``field`` of every point; None if no point gives it; else why
-    the lengths are wrong."""
+def _field(points, field: str, count: int) -> np.ndarray | Verdict | None:
+    """(M, count) values of ``field`` of every point; None if no point gives it; else the
+    refusal of the wrong lengths."""
     lengths = {len(getattr(point, field)) for point in points}
     if lengths == {0}:
         return None
     if lengths != {count}:
-        return f"every point needs {count} {field} (one per joint name) or none, got {lengths}"
+        reason = f"every point needs {count} {field} (one per joint name) or none, got {lengths}"
+        return Verdict(ErrorCode.INVALID_GOAL, reason)
     return np.array([getattr(point, field) for point in points], dtype=float)
 
 
@@ -320,16 +297,16 @@ def _all_joints(values: np.ndarray, order: list[int | None], rest: np.ndarray) -
     return np.stack(columns, axis=1)
 
 
-def _tolerances(given, default: Tolerances) -> Tolerances | Refusal:
+def _tolerances(given, default: Tolerances) -> Tolerances | Verdict:
     """JointTolerance messages over ``default`` (0: default, -1: unchecked)."""
     requested = {}
     for tolerance in given:
         if tolerance.name not in JOINT_NAMES:
             reason = f"tolerance for {tolerance.name!r}, not one of {', '.join(JOINT_NAMES)}"
-            return Refusal(ErrorCode.INVALID_JOINTS, reason)
+            return Verdict(ErrorCode.INVALID_JOINTS, reason)
         values = (tolerance.position, tolerance.velocity)
         if not all(map(math.isfinite, values)):
-            return Refusal(ErrorCode.INVALID_GOAL, f"tolerance of {tolerance.name} is not finite")
+            return Verdict(ErrorCode.INVALID_GOAL, f"tolerance of {tolerance.name} is not finite")
         requested[JOINT_NAMES.index(tolerance.name)] = values
     return Tolerances.resolve(requested, default)
 

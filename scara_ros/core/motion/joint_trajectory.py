@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from scara_ros.core.arm.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_errors
-from scara_ros.core.outcome import ErrorCode
+from scara_ros.core.outcome import ACCEPTED, ErrorCode, Verdict
 from scara_ros.core.params import ConfigError, ParamSpec, check_params
 from scara_ros.core.sample import JointSample
 
@@ -42,23 +42,11 @@ class TrajectoryPoints:
     accelerations: np.ndarray | None = None
 
 
-@dataclass(frozen=True)
-class Checked:
-    """A trajectory that passed :func:`check_points`, or ``code`` and ``reason`` why not."""
-
-    code: ErrorCode
-    reason: str
-
-    @property
-    def success(self) -> bool:
-        return self.code == ErrorCode.SUCCESSFUL
-
-
-def check_points(model: ScaraModel, points: TrajectoryPoints) -> Checked:
+def check_points(model: ScaraModel, points: TrajectoryPoints) -> Verdict:
     """INVALID_GOAL naming the problem if a point is not finite, has the wrong number of
     values, is outside the joint limits, or if the times do not increase; else SUCCESSFUL."""
     reason = _points_problem(model, points)
-    return Checked(ErrorCode.INVALID_GOAL if reason else ErrorCode.SUCCESSFUL, reason)
+    return Verdict(ErrorCode.INVALID_GOAL, reason) if reason else ACCEPTED
 
 
 def _points_problem(model: ScaraModel, points: TrajectoryPoints) -> str:

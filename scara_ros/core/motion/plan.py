@@ -15,7 +15,7 @@ import numpy as np
 import ruckig
 
 from scara_ros.core.motion.ruckig_calls import DOFS, ZEROS, RuckigState
-from scara_ros.core.outcome import ErrorCode
+from scara_ros.core.outcome import ErrorCode, RefusedError, Verdict
 from scara_ros.core.sample import JointSample
 
 ALL_JOINTS = -1  # Segment.active_joint when every joint may move
@@ -174,18 +174,20 @@ class LateWaypoint:
 
 
 @dataclass(frozen=True)
-class PlanResult:
-    """``plan`` if ``success``, else None and ``reason`` naming the problem and the limit.
+class PlanResult(Verdict):
+    """``plan`` if ``success``, else None, ``code`` INVALID_GOAL (a plan fails only on what
+    it was asked) and ``reason`` naming the problem and the limit.
 
     ``late``: waypoints that the limits do not let the arm reach at their requested times.
     """
 
-    success: bool
-    reason: str
-    plan: Plan | None
+    plan: Plan | None = None
     late: tuple[LateWaypoint, ...] = ()
 
-    @property
-    def code(self) -> ErrorCode:
-        """SUCCESSFUL, or INVALID_GOAL: a plan fails only on what it was asked."""
-        return ErrorCode.SUCCESSFUL if self.success else ErrorCode.INVALID_GOAL
+    @classmethod
+    def planned(cls, plan: Plan, late: tuple[LateWaypoint, ...] = ()) -> PlanResult:
+        return cls(ErrorCode.SUCCESSFUL, "", plan, tuple(late))
+
+    @classmethod
+    def refused(cls, error: RefusedError) -> PlanResult:
+        return cls(error.verdict.code, error.verdict.reason)

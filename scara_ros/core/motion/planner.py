@@ -47,7 +47,6 @@ from scara_ros.core.motion.ruckig_calls import (
     DOFS,
     RUCKIG_PRECISION,
     ZEROS,
-    RefusedError,
     RuckigState,
     checked_state,
     float_array,
@@ -60,6 +59,7 @@ from scara_ros.core.motion.ruckig_calls import (
     velocity_input,
 )
 from scara_ros.core.names import MODES
+from scara_ros.core.outcome import RefusedError
 from scara_ros.core.sample import JointSample
 
 _LATE_SLACK = 1e-9  # s: an arrival this close after its requested time is on time (rounding)
@@ -250,8 +250,8 @@ class Planner:
                 segments = [self._reach(start, rest_state(goal), 0.0)]
             self._check_duration(segments[-1].end_time)
         except RefusedError as refusal:
-            return PlanResult(False, str(refusal), None)
-        return PlanResult(True, "", Plan(tuple(segments)))
+            return PlanResult.refused(refusal)
+        return PlanResult.planned(Plan(tuple(segments)))
 
     def waypoints(
         self,
@@ -275,8 +275,8 @@ class Planner:
             segments = self._through(start, self._targets(goals, times, velocities), times)
             self._check_duration(segments[-1].end_time)
         except RefusedError as refusal:
-            return PlanResult(False, str(refusal), None)
-        return PlanResult(True, "", Plan(tuple(segments)), _late_waypoints(segments, times))
+            return PlanResult.refused(refusal)
+        return PlanResult.planned(Plan(tuple(segments)), _late_waypoints(segments, times))
 
     def _targets(
         self, goals: list[list[float]], times: list[float] | None, velocities: Any
@@ -325,8 +325,8 @@ class Planner:
                 segments.append(self._retimed(stale_segment, previous, in_step, requested))
             self._check_duration(segments[-1].end_time)
         except RefusedError as refusal:
-            return PlanResult(False, str(refusal), None)
-        return PlanResult(True, "", Plan(tuple(segments)), _late_waypoints(segments, times))
+            return PlanResult.refused(refusal)
+        return PlanResult.planned(Plan(tuple(segments)), _late_waypoints(segments, times))
 
     def _rejoined(
         self, stale: PlanResult, head: list[Segment], times: Sequence[float] | None
@@ -338,7 +338,7 @@ class Planner:
         late = stale.late
         late_after = next((i for i, w in enumerate(late) if w.index >= kept), len(late))
         segments = head + list(stale.plan.segments[kept:])
-        return PlanResult(True, "", Plan(tuple(segments)), late_head + late[late_after:])
+        return PlanResult.planned(Plan(tuple(segments)), late_head + late[late_after:])
 
     def _retimed(
         self, stale: Segment, previous: Segment, same_start: bool, requested: float | None

@@ -1,7 +1,8 @@
 """Calls into ruckig with the checks and error handling every planner here needs (no ROS).
 
 Joint vectors are (q1, q2, d3, q4) in (rad, rad, m, rad); rates per s, s^2 and s^3.
-A refusal is a :class:`RefusedError` whose message names the problem and the limit.
+A refusal is a :class:`~scara_ros.core.outcome.RefusedError` whose message names the problem
+and the limit.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import ruckig
 
 from scara_ros.core.arm.model import JOINT_NAMES
 from scara_ros.core.motion.limits import RUCKIG_MAX_DURATION, MotionLimits
+from scara_ros.core.outcome import RefusedError
 from scara_ros.core.sample import JointSample
 
 DOFS = len(JOINT_NAMES)
@@ -33,10 +35,6 @@ _RUCKIG_ERRORS = {
     -110: "error in the execution time calculation",
     -111: "error in the synchronization calculation",
 }
-
-
-class RefusedError(Exception):
-    """A request that cannot be planned or followed; the message says why."""
 
 
 class RuckigState(NamedTuple):

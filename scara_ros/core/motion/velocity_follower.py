@@ -12,13 +12,13 @@ from scara_ros.core.motion.limits import MotionLimits
 from scara_ros.core.motion.ruckig_calls import (
     DOFS,
     ZEROS,
-    RefusedError,
     checked_state,
     joint_list,
     set_current,
     velocity_input,
     with_nudged_jerk,
 )
+from scara_ros.core.outcome import RefusedError
 from scara_ros.core.params import ConfigError
 from scara_ros.core.sample import JointSample
 
