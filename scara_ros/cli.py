@@ -13,8 +13,8 @@ import sys
 from typing import Any
 
 from scara_ros.core.names import ELBOWS, IK_METHODS, JOINT_UNITS, MODES
+from scara_ros.exit_codes import INTERRUPTED, OK, USAGE
 
-OK, FAILED, USAGE, NO_NODE, INTERRUPTED = 0, 1, 2, 3, 130
 DEFAULT_TIMEOUT_SEC = 3.0
 DESCRIPTION = "Start the SCARA arm's nodes, call their services and actions, watch the arm."
 

@@ -23,10 +23,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
-from scara_ros.cli import FAILED, INTERRUPTED, NO_NODE, OK
 from scara_ros.client import POLL_SEC, call_service, spin_until_done, wait_until
 from scara_ros.core.names import JOINT_NAMES, JOINT_UNITS
 from scara_ros.dds import use_scara_profile
+from scara_ros.exit_codes import FAILED, INTERRUPTED, NO_NODE, OK
 from scara_ros.processes import NODES, PANEL, start_nodes, stop_nodes
 from scara_ros.ros.params import RCLError
 

@@ -1,6 +1,6 @@
 """What the simulated arm tracks: a held position, a planned trajectory, or joint velocities.
 
-:class:`MotionSource` is the reference input of :meth:`ArmSimulation.advance`: called at
+:class:`MotionSource` is the reference input of a simulated arm's ``advance``: called at
 every physics step with the simulated time, it returns (position, velocity, acceleration).
 Replanning starts from :meth:`MotionSource.current`, the reference now, so a new goal
 continues the motion smoothly.
@@ -21,7 +21,8 @@ REST_SPEED = 1e-6  # rad/s or m/s: below this on every joint the velocity follow
 
 
 class MotionSource:
-    """The reference of one arm over simulated time; not thread-safe (callers lock)."""
+    """The reference of one arm over simulated time; used by its owner's thread alone
+    (:class:`~scara_ros.core.owner.arm_controller.ArmController`), so it takes no lock."""
 
     def __init__(self, follower: VelocityFollower, position: Sequence[float]) -> None:
         self.follower = follower

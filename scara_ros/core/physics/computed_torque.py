@@ -153,6 +153,10 @@ def closed_loop_step(
     """One control step of ``dt`` s: the torque, held over the step, and the arm stepped by
     ``stepper``. Returns the new q, qd and the torque applied, each (..., 4).
 
+    No simulator runs this numpy path: one arm runs the float path below (SingleArmLoop), a
+    fleet its compiled copy (compiled_loop). It is the reference they are checked against,
+    in the tests and the benchmarks, written with numpy's array operations over any batch.
+
     The step runs joint-major (joint axis first, contiguous per joint); the q, qd returned
     are (..., 4) views of that storage, so feeding them back costs no copy.
     """
