@@ -352,12 +352,23 @@ def cartesian_command(vx, vy, vz, wz) -> TwistStamped:
 cartesian_commands = st.builds(cartesian_command, numbers, numbers, numbers, numbers)
 
 
-@hypothesis_settings(1500)
-@given(state=joint_states, command=cartesian_commands)
-def test_jacobian_topics_survive_hostile_messages(rig, state, command):
-    rig.publish("joint_states", state)
-    rig.publish("cartesian", command)
-    rig.ros.executor.spin_once(timeout_sec=0.0)
+def test_jacobian_topics_survive_hostile_messages(rig):
+    """Its own verdict, whatever runs before or after: the node lives through the hostile
+    messages, publishes nothing non-finite for them, and still turns joint states into poses."""
+    non_finite = len(rig.monitor.non_finite)
+
+    @hypothesis_settings(1500)
+    @given(state=joint_states, command=cartesian_commands)
+    def publish(state, command):
+        rig.publish("joint_states", state)
+        rig.publish("cartesian", command)
+        rig.ros.executor.spin_once(timeout_sec=0.0)
+
+    publish()
+    assert rig.processes["jacobian"].process.poll() is None, "scara_jacobian died"
+    poses = rig.monitor.counts["/scara/ee_pose"]
+    assert rig.ros.spin_until(lambda: rig.monitor.counts["/scara/ee_pose"] > poses, 5.0)
+    assert rig.monitor.non_finite[non_finite:] == []
 
 
 # --- the joint simulator's actions and topics -----------------------------------------------

@@ -1,23 +1,17 @@
-"""Trajectory planning and velocity following: limits, timing, order, continuity, reasons."""
+"""Trajectory planning: moves and waypoints, their timing, order, continuity, limits, reasons."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import re
 import threading
 
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from motion_cases import LIMITS, MODEL, SLACK, moving, positions
 
-from scara_ros.core.motion.limits import (
-    MOTION_PARAMS,
-    MotionLimits,
-    effective_velocity_scaling,
-    load_motion_limits,
-)
 from scara_ros.core.motion.plan import Plan
 from scara_ros.core.motion.planner import (
     Planner,
@@ -26,26 +20,14 @@ from scara_ros.core.motion.planner import (
     planner_for,
     waypoint_states,
 )
-from scara_ros.core.motion.velocity_follower import VelocityFollower
-from scara_ros.core.params import ConfigError, config_path, load_params_file
 from scara_ros.core.sample import JointSample
 
-LIMITS = load_motion_limits()
-MODEL = LIMITS.model
-VALUES = load_params_file(config_path("motion.yaml"))
-SLACK = 1e-9  # relative and absolute slack of limit checks (float rounding)
 RUCKIG_PRECISION = 1e-8  # rad or m, per s: how close ruckig brings a joint to its target
 DENSE = 2001  # samples per plan
 
 fractions = st.floats(0.0, 1.0)
 scalings = st.floats(0.05, 1.0)
 modes = st.sampled_from(["simultaneous", "sequential"])
-
-
-@st.composite
-def positions(draw: st.DrawFn) -> np.ndarray:
-    """Joint positions within the limits, now and then exactly on one."""
-    return np.array([draw(st.floats(low, high)) for low, high in MODEL.bounds])
 
 
 @st.composite
@@ -82,50 +64,6 @@ def assert_state(sample: JointSample, expected: JointSample, tolerance: float = 
         np.testing.assert_allclose(
             getattr(sample, name), getattr(expected, name), rtol=0, atol=tolerance
         )
-
-
-def moving(sample: JointSample) -> np.ndarray:
-    """(..., 4) True where a joint has a velocity or acceleration (beyond rounding)."""
-    return (np.abs(sample.velocity) > 1e-12) | (np.abs(sample.acceleration) > 1e-12)
-
-
-# --- limits from config ---------------------------------------------------------------------
-
-
-def test_limits_come_from_motion_yaml_and_the_model() -> None:
-    assert LIMITS.max_acceleration.tolist() == VALUES["motion.max_acceleration"]
-    assert LIMITS.max_jerk.tolist() == VALUES["motion.max_jerk"]
-    assert LIMITS.goal_tolerance == VALUES["motion.goal_tolerance"]
-    assert LIMITS.velocity_command_timeout == VALUES["motion.velocity_command_timeout"]
-    assert LIMITS.max_velocity is MODEL.max_velocity and LIMITS.upper is MODEL.upper
-    assert set(VALUES) == {spec.name for spec in MOTION_PARAMS}
-    assert "motion.max_velocity" not in VALUES
-    for value in VALUES.values():
-        assert all(isinstance(item, float) for item in np.atleast_1d(value).tolist())
-
-
-@pytest.mark.parametrize(
-    ("name", "value", "message"),
-    [
-        ("motion.max_jerk", [100.0, 150.0, 0.0, 300.0], "motion.max_jerk[2] (joint3) = 0.0"),
-        ("motion.max_acceleration", [1.0, 1.0, 1.0], "motion.max_acceleration"),
-        ("motion.max_acceleration", [1.0, math.nan, 1.0, 1.0], "[1] (joint2) = nan"),
-        ("motion.goal_tolerance", 0.0, "motion.goal_tolerance = 0.0 must be finite and > 0"),
-        ("motion.velocity_command_timeout", -1.0, "below its minimum 0.0"),
-        ("motion.goal_tolerance", "a", "must be of type float"),
-    ],
-)
-def test_bad_limits_raise_config_error_naming_parameter_and_bound(
-    name: str, value: object, message: str
-) -> None:
-    with pytest.raises(ConfigError, match=re.escape(message)):
-        MotionLimits.from_params({**VALUES, name: value}, MODEL)
-
-
-def test_missing_limit_is_a_config_error() -> None:
-    values = {k: v for k, v in VALUES.items() if k != "motion.max_jerk"}
-    with pytest.raises(ConfigError, match=r"motion\.max_jerk is not set"):
-        MotionLimits.from_params(values, MODEL)
 
 
 # --- plans: timing, order and limits ---------------------------------------------------------
@@ -356,15 +294,6 @@ def test_bad_requests_fail_with_a_reason_naming_the_problem(
     assert reason in result.reason
 
 
-def test_velocity_scaling_helper_maps_zero_to_one_and_refuses_the_rest() -> None:
-    assert effective_velocity_scaling(0.0) == (1.0, "")
-    assert effective_velocity_scaling(0.25) == (0.25, "")
-    assert effective_velocity_scaling(1.0) == (1.0, "")
-    for bad in (-0.5, 1.01, math.nan, math.inf):
-        reason = effective_velocity_scaling(bad)[1]
-        assert reason == f"velocity_scaling = {bad} must be in (0, 1] (or 0 for 1.0)"
-
-
 # --- waypoints --------------------------------------------------------------------------------
 
 
@@ -558,13 +487,6 @@ def test_a_sequential_move_is_refused_when_its_joints_together_outlast_the_bound
     assert Planner(limits).move(REST, target, "simultaneous", velocity_scaling=1e-3).success
 
 
-def test_a_duration_bound_beyond_ruckigs_is_a_configuration_error() -> None:
-    with pytest.raises(
-        ConfigError, match=re.escape("motion.max_duration = 8000.0 s is above ruckig")
-    ):
-        dataclasses.replace(LIMITS, max_duration=8000.0)
-
-
 @settings(max_examples=60, deadline=None)
 @given(
     current=moving_states(rest=False),
@@ -587,111 +509,3 @@ def test_a_restarted_waypoint_plan_equals_one_planned_from_there(
         atol=1e-9,
     )
     assert [w.index for w in restarted.late] == [w.index for w in fresh.late]
-
-
-# --- velocity follower ------------------------------------------------------------------------
-
-DT = 0.002
-
-
-def run(follower: VelocityFollower, seconds: float) -> JointSample:
-    """Step for ``seconds``; the states stacked (N, 4)."""
-    steps = [follower.step() for _ in range(round(seconds / DT))]
-    return JointSample(
-        np.array([s.position for s in steps]),
-        np.array([s.velocity for s in steps]),
-        np.array([s.acceleration for s in steps]),
-    )
-
-
-def follower_at(position: list[float]) -> VelocityFollower:
-    follower = VelocityFollower(LIMITS, DT)
-    assert follower.reset(JointSample.at_rest(position)) == ""
-    return follower
-
-
-def test_follower_tracks_a_commanded_velocity_within_its_limits() -> None:
-    follower = follower_at([-1.0, 0.5, 0.05, 0.0])
-    command = np.array([0.5, -0.3, 0.05, 1.0])
-    states = []
-    for _ in range(5):  # keep commanding within the timeout
-        assert follower.set_target_velocity(command) == ""
-        states.append(run(follower, 0.1))
-    final = follower.step()
-    np.testing.assert_allclose(final.velocity, command, atol=1e-9)
-    np.testing.assert_allclose(final.acceleration, 0.0, atol=1e-9)
-    accelerations = np.concatenate([s.acceleration for s in states])
-    assert (np.abs(accelerations) <= LIMITS.max_acceleration * (1 + SLACK)).all()
-    jerks = np.abs(np.diff(accelerations, axis=0)) / DT
-    assert (jerks <= LIMITS.max_jerk * (1 + SLACK)).all()
-
-
-def test_follower_scales_a_too_fast_command_keeping_its_direction() -> None:
-    follower = follower_at([0.0, 0.5, 0.1, 0.0])
-    command = 3.0 * MODEL.max_velocity * np.array([0.1, -0.5, 0.2, 0.05])
-    for _ in range(4):  # joint 2 needs about 0.35 s to reach its speed limit
-        follower.set_target_velocity(command)
-        velocity = run(follower, 0.15).velocity[-1]
-    assert np.max(np.abs(velocity) / MODEL.max_velocity) == pytest.approx(1.0)
-    np.testing.assert_allclose(
-        velocity / np.linalg.norm(velocity), command / np.linalg.norm(command)
-    )
-
-
-@given(start=positions(), command=st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4))
-@settings(max_examples=25, deadline=None)
-def test_follower_never_drives_a_joint_past_its_limits(start: np.ndarray, command: list) -> None:
-    follower = follower_at(start.tolist())
-    states = []
-    for _ in range(12):
-        follower.set_target_velocity(np.array(command) * MODEL.max_velocity)
-        states.append(run(follower, 0.15))
-    position = np.concatenate([s.position for s in states])
-    assert (position >= MODEL.lower - SLACK).all() and (position <= MODEL.upper + SLACK).all()
-
-
-def test_follower_stops_at_a_joint_limit_and_leaves_it_on_command() -> None:
-    upper = MODEL.upper[0]
-    follower = follower_at([upper - 0.5, 0.5, 0.1, 0.0])
-    positions = []
-    for _ in range(20):
-        follower.set_target_velocity([MODEL.max_velocity[0], 0, 0, 0])
-        states = run(follower, 0.1)
-        positions.append(states.position[:, 0])
-    assert (np.concatenate(positions) <= upper).all()
-    assert states.position[-1, 0] > upper - 1e-3, "stops at the limit, not before"
-    assert not moving(states)[-1].any()
-    follower.set_target_velocity([-1.0, 0, 0, 0])
-    assert run(follower, 0.1).velocity[-1, 0] < -0.5
-
-
-def test_follower_comes_to_rest_after_the_command_timeout() -> None:
-    timeout = LIMITS.velocity_command_timeout
-    follower = follower_at([0.0, 0.5, 0.1, 0.0])
-    follower.set_target_velocity([0.3, 0.0, 0.0, 0.0])
-    cruising = run(follower, timeout - DT)
-    assert cruising.velocity[-1, 0] == pytest.approx(0.3)
-    stopping = run(follower, 1.0)
-    assert stopping.velocity[0, 0] == pytest.approx(0.3), "no braking before the timeout"
-    assert stopping.velocity[2, 0] < 0.3, "brakes as soon as the timeout has passed"
-    assert not moving(stopping)[-1].any()
-
-
-def test_follower_refuses_a_bad_command_and_keeps_going() -> None:
-    follower = follower_at([0.0, 0.5, 0.1, 0.0])
-    follower.set_target_velocity([0.2, 0.0, 0.0, 0.0])
-    run(follower, 0.1)
-    assert "is not finite" in follower.set_target_velocity([math.nan, 0, 0, 0])
-    assert "shape (2,)" in follower.set_target_velocity([0.0, 0.0])
-    assert follower.step().velocity[0] == pytest.approx(0.2)
-
-
-def test_follower_reset_continues_from_a_moving_state() -> None:
-    follower = VelocityFollower(LIMITS, DT)
-    state = JointSample(np.array([0.0, 0.5, 0.1, 0.0]), np.array([1.0, 0, 0, 0]), np.zeros(4))
-    assert follower.reset(state) == ""
-    first = follower.step()
-    assert first.position[0] == pytest.approx(DT * 1.0, rel=1e-2)
-    assert not moving(run(follower, 1.0))[-1].any()
-    with pytest.raises(ConfigError, match=r"dt = 0\.0 s"):
-        VelocityFollower(LIMITS, 0.0)
