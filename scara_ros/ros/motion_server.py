@@ -38,6 +38,7 @@ from scara_ros.core.owner.arm_controller import (
     Planned,
     Ticket,
 )
+from scara_ros.ros.checked_goals import CheckedGoals
 from scara_ros.ros.convert import joint_order, joint_vector, solve_pose
 from scara_ros.ros.executor import Handover
 from scara_ros.ros.goals import AcceptedGoals
@@ -50,7 +51,7 @@ class MotionServer:
 
     def __init__(self, node: Node, arm: ArmController) -> None:
         self.node, self.arm = node, arm
-        self.checked: dict[int, tuple] = {}  # id of an accepted request: (request, goal, plan)
+        self.checked = CheckedGoals()  # of each accepted request: its goal and plan
         self.accepted = AcceptedGoals(node, arm)
         self.handover = Handover(node)  # logs of the physics thread's callbacks
         self.planning = ThreadPoolExecutor(1, thread_name_prefix="planning")  # trajectories
@@ -98,7 +99,7 @@ class MotionServer:
             current = snapshot.reference
             result = plan_move(snapshot.limits, current, goal.target, goal.mode, goal.scaling)
             if result.success:
-                self.checked[id(request)] = (request, goal, Planned(result, current))
+                self.checked.keep(request, (goal, Planned(result, current)))
                 return GoalResponse.ACCEPT
             goal = result
         self.node.get_logger().warn(f"goal rejected: {goal.reason}")
@@ -106,9 +107,9 @@ class MotionServer:
 
     def start(self, handle: ServerGoalHandle) -> None:
         """Hand the accepted goal to the arm, which preempts the active one."""
-        request, goal, planned = self.checked.pop(id(handle.request), (None, None, None))
-        if request is handle.request:
-            ticket = self.arm.start_goal(goal, planned)
+        checked = self.checked.take(handle.request)
+        if checked is not None:
+            ticket = self.arm.start_goal(*checked)
         else:  # accepted by another path than check_goal: refuse it at execution
             snapshot = self.arm.snapshot
             reason = "the goal was not checked on arrival"

@@ -41,6 +41,7 @@ from scara_ros.core.motion.joint_trajectory import (
 )
 from scara_ros.core.outcome import ErrorCode, Outcome, Verdict
 from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot, Ticket
+from scara_ros.ros.checked_goals import CheckedGoals
 from scara_ros.ros.convert import joint_order, set_time
 from scara_ros.ros.goals import AcceptedGoals
 from scara_ros.ros.listened import Listened
@@ -62,7 +63,7 @@ class TrajectoryController:
     ) -> None:
         self.node, self.arm = node, arm
         self.settings, self.clock_offset = settings, clock_offset
-        self.checked: dict[int, tuple] = {}  # id of an accepted request: (request, goal)
+        self.checked = CheckedGoals()  # of each accepted request: its goal or refusal
         self.accepted = AcceptedGoals(node, arm)
         name = settings().name
         ActionServer(
@@ -185,12 +186,12 @@ class TrajectoryController:
         goal = self.goal_of(request)
         if isinstance(goal, Verdict):
             self.node.get_logger().warn(f"follow_joint_trajectory refused: {goal.reason}")
-        self.checked[id(request)] = (request, goal)
+        self.checked.keep(request, goal)
         return GoalResponse.ACCEPT
 
     def start(self, handle: ServerGoalHandle) -> None:
-        request, goal = self.checked.pop(id(handle.request), (None, None))
-        if request is not handle.request:
+        goal = self.checked.take(handle.request)
+        if goal is None:
             goal = self.goal_of(handle.request)
         if isinstance(goal, Verdict):
             snapshot = self.arm.snapshot
