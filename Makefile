@@ -52,6 +52,7 @@ $(VENV)/.scara_ros: $(VENV)/.scara_interfaces $(VENV)/.control_msgs setup.py set
 lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports --no-cache  # the layers' import contracts in .importlinter
 
 # the pure core (no processes, DDS or browser) but its slow tests: about a minute
 CORE := -m "core and not slow"

@@ -32,7 +32,7 @@ from watch import StateWatcher
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
 from scara_ros.client import spin_for, spin_until_done
-from scara_ros.core.kinematics import (
+from scara_ros.core.arm.kinematics import (
     ELBOWS,
     IK_METHODS,
     direct_jacobian,
@@ -40,9 +40,9 @@ from scara_ros.core.kinematics import (
     solve_ik,
     tool_jacobian,
 )
-from scara_ros.core.model import JOINT_NAMES, joint_errors, load_model
+from scara_ros.core.arm.model import JOINT_NAMES, joint_errors, load_model
+from scara_ros.core.motion.planner import MODES
 from scara_ros.core.params import config_path, load_params_file
-from scara_ros.core.planner import MODES
 
 pytestmark = pytest.mark.ros
 
@@ -355,12 +355,23 @@ def cartesian_command(vx, vy, vz, wz) -> TwistStamped:
 cartesian_commands = st.builds(cartesian_command, numbers, numbers, numbers, numbers)
 
 
-@hypothesis_settings(1500)
-@given(state=joint_states, command=cartesian_commands)
-def test_jacobian_topics_survive_hostile_messages(rig, state, command):
-    rig.publish("joint_states", state)
-    rig.publish("cartesian", command)
-    rig.ros.executor.spin_once(timeout_sec=0.0)
+def test_jacobian_topics_survive_hostile_messages(rig):
+    """Its own verdict, whatever runs before or after: the node lives through the hostile
+    messages, publishes nothing non-finite for them, and still turns joint states into poses."""
+    non_finite = len(rig.monitor.non_finite)
+
+    @hypothesis_settings(1500)
+    @given(state=joint_states, command=cartesian_commands)
+    def publish(state, command):
+        rig.publish("joint_states", state)
+        rig.publish("cartesian", command)
+        rig.ros.executor.spin_once(timeout_sec=0.0)
+
+    publish()
+    assert rig.processes["jacobian"].process.poll() is None, "scara_jacobian died"
+    poses = rig.monitor.counts["/scara/ee_pose"]
+    assert rig.ros.spin_until(lambda: rig.monitor.counts["/scara/ee_pose"] > poses, 5.0)
+    assert rig.monitor.non_finite[non_finite:] == []
 
 
 # --- the joint simulator's actions and topics -----------------------------------------------

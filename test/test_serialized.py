@@ -9,7 +9,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
 from scara_ros.core.names import JOINT_NAMES
-from scara_ros.nodes.serialized import SerializedJointState
+from scara_ros.ros.serialized import SerializedJointState
 
 pytestmark = pytest.mark.core
 

@@ -14,11 +14,11 @@ import socket
 from aiohttp import web
 from rclpy.node import Node
 
-from scara_ros.core.model import ScaraModel
-from scara_ros.nodes.params import StartError, declare, run
-from scara_ros.nodes.schema import PANEL_PARAMS
+from scara_ros.core.arm.model import ScaraModel
 from scara_ros.panel.bridge import ArmBridge
 from scara_ros.panel.web import make_app
+from scara_ros.ros.params import StartError, declare, run
+from scara_ros.ros.schema import PANEL_PARAMS
 
 
 class PanelNode(Node):

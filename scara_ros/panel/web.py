@@ -2,7 +2,7 @@
 
 The server checks everything the page sends (numbers finite, joints within limits, known
 modes, elbows and methods) with the core's own checks, so the page gets the same refusals
-as the services' clients. The arm is drawn from :func:`~scara_ros.core.kinematics.link_points`
+as the services' clients. The arm is drawn from :func:`~scara_ros.core.arm.kinematics.link_points`
 (the core's FK), sent with every state at 30 Hz.
 """
 
@@ -19,9 +19,10 @@ from geometry_msgs.msg import Point
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import SolveFK, SolveIK
-from scara_ros.core.kinematics import ELBOWS, IK_METHODS, forward, link_points
-from scara_ros.core.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_vector_error
-from scara_ros.core.planner import MODES
+from scara_ros.core.arm.kinematics import ELBOWS, IK_METHODS, forward, link_points
+from scara_ros.core.arm.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_vector_error
+from scara_ros.core.motion.planner import MODES
+from scara_ros.core.outcome import RefusedError  # page input that cannot be sent, and why
 from scara_ros.panel.bridge import ArmBridge
 
 STATE_PERIOD_SEC = 1.0 / 30.0  # the page redraws with every state
@@ -32,10 +33,6 @@ FILES = {  # URL path: (file under static/, content type)
     "/vendor/uPlot.iife.min.js": ("vendor/uPlot.iife.min.js", "application/javascript"),
     "/vendor/uPlot.min.css": ("vendor/uPlot.min.css", "text/css"),
 }
-
-
-class RefusedError(ValueError):
-    """Page input that cannot be sent: the message says why, as the services would."""
 
 
 def make_app(bridge: ArmBridge, model: ScaraModel) -> web.Application:
