@@ -8,11 +8,11 @@ rclpy, so ``--help`` is quick); :mod:`scara_ros.cli_commands` does the work.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from typing import Any
 
 from scara_ros.core.names import ELBOWS, IK_METHODS, JOINT_UNITS, MODES
+from scara_ros.processes import exit_flushed
 
 OK, FAILED, USAGE, NO_NODE, INTERRUPTED = 0, 1, 2, 3, 130
 DEFAULT_TIMEOUT_SEC = 3.0
@@ -144,9 +144,7 @@ def entry_point() -> None:
     code = main()
     if sys.argv[1:2] == ["paper"]:
         sys.exit(code)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
+    exit_flushed(code)
 
 
 if __name__ == "__main__":

@@ -1,14 +1,16 @@
-"""The arm's three node entry points as child processes: start them, stop them cleanly."""
+"""The arm's three node entry points as child processes: start them, stop them cleanly; and
+the end of a process whose work is done."""
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 NODES = ("scara_ik_service", "scara_jacobian", "scara_joint_simulator")
 PANEL = "scara_panel"
@@ -39,3 +41,13 @@ def stop_nodes(children: Mapping[str, subprocess.Popen], timeout_sec: float) -> 
             child.wait()
             killed.append(name)
     return killed
+
+
+def exit_flushed(code: int) -> NoReturn:
+    """Flush stdout and stderr and end the process at once with ``code``, without the
+    interpreter's teardown: for a process that has destroyed its nodes and shut rclpy
+    down. The teardown adds nothing then but time (0.6-0.9 s for a simulator, 0.15 s for
+    ``scara``) and, after ``gc.freeze()``, nanobind's report of the frozen ruckig objects."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 from collections import deque
 from collections.abc import Callable
+from concurrent.futures import Future, wait
 
 from rclpy.executors import (
     ConditionReachedException,
@@ -30,7 +31,14 @@ class PoolExecutor(MultiThreadedExecutor):
     Each turn also lets another thread take the GIL first (``time.sleep(0)``): under a flood
     of requests the spinning thread rebuilds its wait set in Python over and over, and a
     thread that needs the GIL at a deadline (the physics loop) otherwise waits behind it.
+
+    Its :meth:`shutdown` waits for the callbacks running on the pool (rclpy 7.1's waits for
+    none): a node must outlive its callbacks.
     """
+
+    def __init__(self, num_threads: int) -> None:
+        super().__init__(num_threads=num_threads)
+        self._running: set[Future] = set()  # submitted to the pool, not yet done
 
     def _spin_once_impl(
         self, timeout_sec: float | None = None, wait_condition: Callable[[], bool] = lambda: False
@@ -46,11 +54,26 @@ class PoolExecutor(MultiThreadedExecutor):
         ):
             return
         handler._executing = True  # queued: not to be yielded again until a thread runs it
-        self._executor.submit(_run_queued, handler)
+        running = self._executor.submit(_run_queued, handler)
+        self._running.add(running)
+        running.add_done_callback(self._running.discard)
         self._futures.append(handler)
         for future in [future for future in self._futures if future.done()]:
             self._futures.remove(future)
             future.result()  # raise any exceptions
+
+    def busy(self) -> bool:
+        """True while a callback runs on the pool or a task waits to (a goal's result, say)."""
+        with self._tasks_lock:
+            waiting = any(not task.done() for task, _, _ in self._tasks)
+        return waiting or bool(self._running)
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        """Stop spinning and wait up to ``timeout_sec`` (None: for ever) for the callbacks on
+        the pool; True if they all ended."""
+        super().shutdown(timeout_sec=0.0)
+        self._executor.shutdown(wait=False)
+        return not wait(list(self._running), timeout_sec).not_done
 
 
 def _run_queued(task: Task) -> None:

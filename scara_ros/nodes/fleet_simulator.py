@@ -14,14 +14,12 @@ together (:class:`scara_ros.core.fleet.FleetSimulation`).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import os
 import re
 import sys
 import threading
 
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -47,7 +45,8 @@ from scara_ros.nodes.joint_simulator import (
     LiveSettings,
     dynamics,
 )
-from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.nodes.params import STOP_TIMEOUT_SEC, apply_live, declare, run
+from scara_ros.nodes.stop import spin
 
 ARMS = ParamSpec(
     "arms", "namespaces of the arms, relative to the node's", kind=StringList, read_only=True
@@ -212,7 +211,7 @@ def _live(values: dict) -> LiveSettings:
 
 def serve(node: FleetSimulatorNode) -> None:
     """Spin the fleet's node, and its arms' nodes in executors of ARMS_PER_EXECUTOR arms on
-    threads of their own, until shutdown.
+    threads of their own, until STOP; then wait for their callbacks.
 
     rclpy's executor rebuilds its whole wait set in Python at every wake-up: one executor
     for 100 arms (1 400 entities) held the interpreter for 31 % of the time while 10 arms
@@ -225,22 +224,17 @@ def serve(node: FleetSimulatorNode) -> None:
     for executor, group in zip(executors, groups, strict=True):
         for arm_node in group:
             executor.add_node(arm_node)
-        threads.append(threading.Thread(target=_spin, args=(executor,), name="arm executor"))
+        threads.append(threading.Thread(target=spin, args=(executor,), name="arm executor"))
         threads[-1].start()
     fleet_executor = PoolExecutor(num_threads=2)
     fleet_executor.add_node(node)
     try:
-        fleet_executor.spin()
+        spin(fleet_executor)
     finally:
-        for executor in (fleet_executor, *executors):
-            executor.shutdown(timeout_sec=1.0)
         for thread in threads:
-            thread.join(timeout=5.0)
-
-
-def _spin(executor: PoolExecutor) -> None:
-    with contextlib.suppress(ExternalShutdownException):  # the process is stopping
-        executor.spin()
+            thread.join(timeout=STOP_TIMEOUT_SEC)
+        for executor in (fleet_executor, *executors):
+            executor.shutdown(timeout_sec=STOP_TIMEOUT_SEC)
 
 
 def main(args: list[str] | None = None) -> None:

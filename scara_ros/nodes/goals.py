@@ -9,6 +9,7 @@ from rclpy.node import Node
 
 from scara_ros.core.controller import ArmController, Ticket
 from scara_ros.core.outcome import Outcome
+from scara_ros.nodes.stop import STOP
 
 
 class AcceptedGoals:
@@ -44,12 +45,12 @@ def follow(
     feedback: Callable[[], None],
 ) -> Outcome | None:
     """Wait for ``ticket``'s outcome, calling ``feedback()`` every ``period()`` s and passing
-    a cancel request on to ``arm``; end ``handle`` as the outcome says. None if the node
-    shuts down first (the goal is then aborted)."""
+    a cancel request on to ``arm``; end ``handle`` as the outcome says. None if the process
+    stops first (:data:`STOP`): the goal is then aborted, while its server can still say so."""
     canceling = False
     while (outcome := ticket.wait(period())) is None:
-        if not node.context.ok():
-            handle.abort()  # the physics has stopped: the goal cannot end otherwise
+        if STOP.requested() or not node.context.ok():
+            handle.abort()
             return None
         if handle.is_cancel_requested and not canceling:
             arm.cancel(ticket)

@@ -8,12 +8,15 @@ arm's namespace, ``--ros-args -r __ns:=/arm1``), see :mod:`scara_ros.panel`.
 
 from __future__ import annotations
 
+import asyncio
+
 from aiohttp import web
 from rclpy.node import Node
 
 from scara_ros.core.model import ScaraModel, model_params
 from scara_ros.core.params import ParamSpec
 from scara_ros.nodes.params import declare, run
+from scara_ros.nodes.stop import STOP
 from scara_ros.panel.bridge import ArmBridge
 from scara_ros.panel.web import make_app
 
@@ -27,6 +30,7 @@ PANEL_PARAMS = (
     ParamSpec("port", "TCP port of the page", kind=int, minimum=1, maximum=65535, read_only=True),
 )
 PARAMS_FILES = ("arm.yaml", "panel.yaml")
+SHUTDOWN_TIMEOUT_SEC = 2.0  # for the requests in flight at a stop
 
 
 class PanelNode(Node):
@@ -40,14 +44,27 @@ class PanelNode(Node):
 
 
 def serve(node: PanelNode) -> None:
-    """Serve the page until SIGINT or SIGTERM."""
+    """Serve the page until STOP (SIGINT or SIGTERM)."""
     bridge = ArmBridge(node)
     try:
-        print(f"scara panel: http://{node.host}:{node.port}/", flush=True)
-        app = make_app(bridge, node.model)
-        web.run_app(app, host=node.host, port=node.port, print=None, shutdown_timeout=2.0)
+        asyncio.run(serve_page(make_app(bridge, node.model), node.host, node.port))
     finally:
         bridge.stop()
+
+
+async def serve_page(app: web.Application, host: str, port: int) -> None:
+    """Serve ``app`` on ``host``:``port`` and print its address; until STOP."""
+    loop = asyncio.get_running_loop()
+    stopping = asyncio.Event()
+    STOP.on_request(lambda: loop.call_soon_threadsafe(stopping.set))
+    runner = web.AppRunner(app, handle_signals=False, shutdown_timeout=SHUTDOWN_TIMEOUT_SEC)
+    await runner.setup()
+    try:
+        await web.TCPSite(runner, host, port).start()
+        print(f"scara panel: http://{host}:{port}/", flush=True)
+        await stopping.wait()
+    finally:
+        await runner.cleanup()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -19,17 +19,20 @@ from rclpy.exceptions import (
     InvalidParameterValueException,
     ParameterUninitializedException,
 )
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from scara_ros.core.params import ConfigError, ParamSpec, ParamValue, StringList, config_path
 from scara_ros.dds import PROFILE, use_scara_profile
+from scara_ros.nodes.stop import STOP, spin, stop_on_signals
+from scara_ros.processes import exit_flushed
 
 RCLError = rclpy_implementation.RCLError
 
 DEFAULT_PARAMS_FILES = ("arm.yaml",)
+STOP_TIMEOUT_SEC = 2.0  # for the callbacks running at a stop (a goal aborts within a period)
 
 _ROS_TYPES = {
     float: Parameter.Type.DOUBLE,
@@ -136,10 +139,21 @@ def run(
     except RCLError as error:  # e.g. DDS security asked for and impossible
         rclpy.try_shutdown()
         raise SystemExit(f"{argv[0]}: cannot start: {error}") from None
+    stop_on_signals()
     try:
-        serve(node) if serve else rclpy.spin(node, executor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        serve(node) if serve else spin_node(node, executor())
     finally:
+        if STOP.reason:
+            node.get_logger().info(f"stopped by {STOP.reason}")
         node.destroy_node()
         rclpy.try_shutdown()
+    exit_flushed(0)
+
+
+def spin_node(node: Node, executor: Executor) -> None:
+    """Spin ``node`` on ``executor`` until STOP, then wait for its callbacks to end."""
+    executor.add_node(node)
+    try:
+        spin(executor)
+    finally:
+        executor.shutdown(timeout_sec=STOP_TIMEOUT_SEC)

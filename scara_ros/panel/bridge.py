@@ -25,6 +25,7 @@ from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
 from scara_ros.core.model import JOINT_NAMES
 from scara_ros.dds import LATCHED
+from scara_ros.nodes.stop import spin
 
 ANSWER_SEC = 3.0  # s a request may wait for its node
 STALE_SEC = 1.0  # s without /joint_states after which the simulator counts as missing
@@ -71,11 +72,7 @@ class ArmBridge:
         self.thread.start()
 
     def spin(self) -> None:
-        try:
-            self.executor.spin()
-        except Exception:  # the context shut down: the panel is stopping
-            if node_ok(self.node):
-                raise
+        spin(self.executor)
 
     # --- what comes in ---------------------------------------------------------------------
 
@@ -160,13 +157,9 @@ class ArmBridge:
         self.joint_velocity.publish(JointState(name=list(JOINT_NAMES), velocity=velocity))
 
     def stop(self) -> None:
-        """Stop spinning and wait for the thread (it must not outlive the context)."""
-        self.executor.shutdown(timeout_sec=1.0)
+        """Wait for the thread, which ends at STOP (it must not outlive the context)."""
         self.thread.join(timeout=2.0)
-
-
-def node_ok(node: Node) -> bool:
-    return node.context.ok()
+        self.executor.shutdown(timeout_sec=1.0)
 
 
 def _awaitable(future: Future) -> asyncio.Future:

@@ -1,0 +1,119 @@
+"""How a node process stops: SIGINT and SIGTERM request :data:`STOP`; every executor spun
+with :func:`spin` returns at it, and work that waits (a goal in flight) ends at it, all while
+the nodes and their context are still valid. :func:`scara_ros.nodes.params.run` then
+destroys the nodes and only then shuts the context down.
+
+rclpy 7.1's own handlers are not used. On a signal its thread triggers the executors'
+guard conditions and then shuts every context down (``rcl_shutdown``, with no Python
+callbacks). An executor woken between the two finds its context still valid and waits again,
+for ever, since nothing wakes it after the shutdown (3 of about 125 SIGTERMs after a burst of
+IK calls), or builds its next wait set on the context being shut down (``RCLError: failed to
+initialize wait set``); and a goal ended after the shutdown cannot publish its status.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterable
+
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.signals import uninstall_signal_handlers
+
+from scara_ros.nodes.executor import PoolExecutor
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+DRAIN_TIMEOUT_SEC = 2.0  # for the callbacks running at STOP to end
+DRAIN_POLL_SEC = 0.05
+
+
+class StopRequest:
+    """A one-way flag with callbacks (``wakers``) that run once, when it is set."""
+
+    def __init__(self) -> None:
+        self._set = threading.Event()
+        self._lock = threading.Lock()
+        self._wakers: list[Callable[[], object]] = []
+        self.reason = ""  # what requested the stop, e.g. "SIGTERM"
+
+    def requested(self) -> bool:
+        return self._set.is_set()
+
+    def on_request(self, waker: Callable[[], object]) -> None:
+        """Call ``waker()`` when the stop is requested (at once if it has been)."""
+        with self._lock:
+            if not self._set.is_set():
+                self._wakers.append(waker)
+                return
+        waker()
+
+    def request(self, reason: str) -> None:
+        """Set the flag (the first request's ``reason`` is kept) and run the wakers."""
+        with self._lock:
+            if self._set.is_set():
+                return
+            self.reason = reason
+            self._set.set()
+            wakers, self._wakers = self._wakers, []
+        for waker in wakers:
+            waker()
+
+
+STOP = StopRequest()  # signals are the process's: so is the stop they request
+
+
+def stop_on_signals(signums: Iterable[signal.Signals] = STOP_SIGNALS) -> None:
+    """From now on, ``signums`` request STOP, whatever the main thread is doing (waiting in
+    ``rcl_wait`` too): the interpreter's C handler writes each signal's number to a pipe that
+    a thread of ours reads. Replaces rclpy's handlers. Call from the main thread."""
+    uninstall_signal_handlers()
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
+    for signum in signums:
+        signal.signal(signum, _noted)
+    signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+    threading.Thread(target=_watch, args=(read_fd,), name="signals", daemon=True).start()
+
+
+def _noted(_signum: int, _frame: object) -> None:
+    """The Python-level handler: nothing to do, the pipe has the signal (see _watch)."""
+
+
+def _watch(read_fd: int) -> None:
+    signum = os.read(read_fd, 1)[0]
+    STOP.request(signal.Signals(signum).name)
+
+
+def spin(executor: Executor) -> None:
+    """Spin ``executor`` until STOP is requested or its context shuts down (a PoolExecutor
+    then until its callbacks have ended: :func:`drain`).
+
+    Waits with STOP as the wait condition of rclpy's ``_spin_once_impl`` and a wake-up of
+    the executor as STOP's waker: a request between the check and the wait leaves the guard
+    condition triggered, so that wait returns at once. The arguments never change, so rclpy
+    keeps one wait-set generator (see :mod:`scara_ros.client`).
+    """
+    if not isinstance(executor, Executor):  # rclpy's C++ EventsExecutor: its shutdown ends it
+        STOP.on_request(executor.shutdown)
+        executor.spin()
+        return
+    STOP.on_request(executor.wake)
+    requested = STOP.requested
+    try:
+        while not requested() and executor.context.ok():
+            executor._spin_once_impl(None, requested)
+        if isinstance(executor, PoolExecutor):
+            drain(executor)
+    except ExternalShutdownException:  # the context shut down: stopping anyway
+        pass
+
+
+def drain(executor: PoolExecutor, timeout_sec: float = DRAIN_TIMEOUT_SEC) -> None:
+    """Spin ``executor`` while it is busy, for at most ``timeout_sec``: the callbacks running
+    at STOP end (a goal aborts within a feedback period), and what they leave runs (rclpy
+    sends a goal's result from a task of the executor)."""
+    deadline = time.monotonic() + timeout_sec
+    while executor.busy() and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=DRAIN_POLL_SEC)

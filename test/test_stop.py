@@ -1,0 +1,142 @@
+"""Every entry point stops at SIGINT and at SIGTERM, idle and with goals running: exit status
+0 within STOP_LIMIT_SEC, goals in flight aborted (the client hears so), and nothing printed
+but what stopped."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+
+import pytest
+from conftest import NodeProcess
+from control_msgs.action import FollowJointTrajectory
+from rclpy.action import ActionClient
+from test_panel import free_port
+from test_trajectory_controller import STATUS_ABORTED, trajectory
+
+from scara_interfaces.action import MoveJoints
+from scara_ros.client import spin_until_done
+
+pytestmark = pytest.mark.ros
+
+STOP_LIMIT_SEC = 3.0
+SIGNALS = [signal.SIGINT, signal.SIGTERM]
+FORBIDDEN = ("Traceback", "nanobind", "leaked", "[ERROR]")
+ARMS = ["cell1/arm1", "cell1/arm2", "cell2/arm1"]
+FAR = [2.0, -2.0, 0.3, 4.0]  # from the initial positions: seconds of motion at low scaling
+
+
+def started(node: NodeProcess, *markers: str, timeout: float = 60.0) -> None:
+    """Wait until ``node`` has printed every one of ``markers`` (and a little longer: it
+    then starts spinning)."""
+    deadline = time.monotonic() + timeout
+    while not all(marker in node.log() for marker in markers):
+        assert node.process.poll() is None, node.log()
+        assert time.monotonic() < deadline, f"not all of {markers} in:\n{node.log()}"
+        time.sleep(0.1)
+    time.sleep(0.5)
+
+
+def stop(node: NodeProcess, signum: signal.Signals) -> str:
+    """Send ``signum``; assert a clean, quiet exit in time; return the output."""
+    node.process.send_signal(signum)
+    start = time.monotonic()
+    try:
+        status = node.process.wait(timeout=STOP_LIMIT_SEC)
+    except subprocess.TimeoutExpired:
+        status = None
+    elapsed = time.monotonic() - start
+    _, output = node.stop(timeout=1.0)
+    assert status == 0, f"status {status} after {elapsed:.2f} s:\n{output}"
+    for text in FORBIDDEN:
+        assert text not in output, output
+    return output
+
+
+def goals_in_flight(ros_client, clients: list[tuple[ActionClient, object]]) -> list:
+    """Send each goal; return their result futures once every one is accepted."""
+    results = []
+    for client, goal in clients:
+        assert client.wait_for_server(timeout_sec=15)
+        sent = client.send_goal_async(goal)
+        assert spin_until_done(ros_client.executor, sent, 10.0) and sent.result().accepted
+        results.append(sent.result().get_result_async())
+    ros_client.spin_until(lambda: False, timeout=0.5)  # moving
+    assert not any(result.done() for result in results)
+    return results
+
+
+def assert_aborted(ros_client, results: list) -> None:
+    """Every goal ended as aborted, and its client heard it before the server went."""
+    assert ros_client.spin_until(lambda: all(result.done() for result in results), 5.0)
+    assert [result.result().status for result in results] == [STATUS_ABORTED] * len(results)
+
+
+def move_far(ros_client, namespace: str = "") -> tuple[ActionClient, MoveJoints.Goal]:
+    client = ActionClient(ros_client.node, MoveJoints, f"{namespace}/scara/move_joints")
+    return client, MoveJoints.Goal(positions=FAR, mode="sequential", velocity_scaling=0.05)
+
+
+def follow_far(ros_client, namespace: str) -> tuple[ActionClient, FollowJointTrajectory.Goal]:
+    name = f"{namespace}/scara_arm_controller/follow_joint_trajectory"
+    client = ActionClient(ros_client.node, FollowJointTrajectory, name)
+    path = trajectory([1.0, 20.0], [[0.0, 0.5, 0.0, 0.0], FAR])
+    return client, FollowJointTrajectory.Goal(trajectory=path)
+
+
+IDLE = {
+    "scara_ik_service": ((), "serving scara/solve_ik"),
+    "scara_jacobian": ((), "serving scara/compute_jacobian"),
+    "scara_joint_simulator": ((), "simulating at"),
+    "scara_fleet_simulator": (("--ros-args", "-p", f"arms:=[{', '.join(ARMS)}]"), "simulating 3"),
+}
+
+
+@pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
+@pytest.mark.parametrize("entry_point", IDLE)
+def test_an_idle_node_stops_cleanly(entry_point, signum):
+    args, marker = IDLE[entry_point]
+    node = NodeProcess(entry_point, *args)
+    started(node, marker)
+    assert f"stopped by {signum.name}" in stop(node, signum)
+
+
+@pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
+def test_the_panel_stops_cleanly(signum):
+    node = NodeProcess("scara_panel", "--ros-args", "-p", f"port:={free_port()}")
+    started(node, "scara panel: http://")
+    assert f"stopped by {signum.name}" in stop(node, signum)
+
+
+@pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
+def test_the_simulator_stops_with_goals_running(ros_client, signum):
+    node = NodeProcess("scara_joint_simulator")
+    started(node, "simulating at")
+    results = goals_in_flight(ros_client, [move_far(ros_client)])
+    stop(node, signum)
+    assert_aborted(ros_client, results)
+
+
+@pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
+def test_the_fleet_stops_with_goals_running(ros_client, signum):
+    node = NodeProcess("scara_fleet_simulator", *IDLE["scara_fleet_simulator"][0])
+    started(node, "simulating 3")
+    goals = [move_far(ros_client, f"/{ARMS[0]}")]
+    goals += [follow_far(ros_client, f"/{arm}") for arm in ARMS[1:]]
+    results = goals_in_flight(ros_client, goals)
+    stop(node, signum)
+    assert_aborted(ros_client, results)
+
+
+@pytest.mark.parametrize("goal", [False, True], ids=["idle", "goal running"])
+@pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
+def test_bringup_stops_every_node_cleanly(ros_client, signum, goal):
+    node = NodeProcess("scara", "bringup")
+    started(node, *(marker for _, marker in list(IDLE.values())[:3]))
+    results = goals_in_flight(ros_client, [move_far(ros_client)]) if goal else []
+    output = stop(node, signum)
+    assert output.count("stopped by SIGINT") == 3, output  # bringup passes SIGINT on
+    assert output.rstrip().endswith("stopped every node"), output
+    if goal:
+        assert_aborted(ros_client, results)
