@@ -46,6 +46,16 @@ class NodeProcess:
         fd = self.output.fileno()
         return os.pread(fd, os.fstat(fd).st_size, 0).decode(errors="replace")
 
+    def wait_for(self, *markers: str, timeout: float = 60.0) -> None:
+        """Wait until the node has printed every one of ``markers`` (and half a second more:
+        it then starts spinning); fail if it exits or takes longer than ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while not all(marker in self.log() for marker in markers):
+            assert self.process.poll() is None, self.log()
+            assert time.monotonic() < deadline, f"not all of {markers} in:\n{self.log()}"
+            time.sleep(0.1)
+        time.sleep(0.5)
+
     def stop(self, timeout: float = 10.0) -> tuple[int, str]:
         """Send SIGINT, wait, and return the exit status and everything the node printed."""
         if self.process.poll() is None:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import signal
-import time
 
 import numpy as np
 import pytest
@@ -21,8 +20,7 @@ from scara_ros.processes import NODES
 @pytest.mark.parametrize("entry_point", NODES)
 def test_entry_point_exits_cleanly_on_signal(entry_point, sig):
     node = NodeProcess(entry_point)
-    time.sleep(1.5)  # let it come up fully
-    assert node.process.poll() is None, node.stop()[1]
+    node.wait_for("[INFO]")  # its start line: a signal while it imports kills it
     node.process.send_signal(sig)
     status, output = node.stop()
     assert status == 0, output

@@ -27,17 +27,6 @@ ARMS = ["cell1/arm1", "cell1/arm2", "cell2/arm1"]
 FAR = [2.0, -2.0, 0.3, 4.0]  # from the initial positions: seconds of motion at low scaling
 
 
-def started(node: NodeProcess, *markers: str, timeout: float = 60.0) -> None:
-    """Wait until ``node`` has printed every one of ``markers`` (and a little longer: it
-    then starts spinning)."""
-    deadline = time.monotonic() + timeout
-    while not all(marker in node.log() for marker in markers):
-        assert node.process.poll() is None, node.log()
-        assert time.monotonic() < deadline, f"not all of {markers} in:\n{node.log()}"
-        time.sleep(0.1)
-    time.sleep(0.5)
-
-
 def stop(node: NodeProcess, signum: signal.Signals) -> str:
     """Send ``signum``; assert a clean, quiet exit in time; return the output."""
     node.process.send_signal(signum)
@@ -98,21 +87,21 @@ IDLE = {
 def test_an_idle_node_stops_cleanly(entry_point, signum):
     args, marker = IDLE[entry_point]
     node = NodeProcess(entry_point, *args)
-    started(node, marker)
+    node.wait_for(marker)
     assert f"stopped by {signum.name}" in stop(node, signum)
 
 
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
 def test_the_panel_stops_cleanly(signum):
     node = NodeProcess("scara_panel", "--ros-args", "-p", f"port:={free_port()}")
-    started(node, "scara panel: http://")
+    node.wait_for("scara panel: http://")
     assert f"stopped by {signum.name}" in stop(node, signum)
 
 
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
 def test_the_simulator_stops_with_goals_running(ros_client, signum):
     node = NodeProcess("scara_joint_simulator")
-    started(node, "simulating at")
+    node.wait_for("simulating at")
     results = goals_in_flight(ros_client, [move_far(ros_client)])
     stop(node, signum)
     assert_aborted(ros_client, results)
@@ -121,7 +110,7 @@ def test_the_simulator_stops_with_goals_running(ros_client, signum):
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
 def test_the_fleet_stops_with_goals_running(ros_client, signum):
     node = NodeProcess("scara_fleet_simulator", *IDLE["scara_fleet_simulator"][0])
-    started(node, "simulating 3")
+    node.wait_for("simulating 3")
     goals = [move_far(ros_client, f"/{ARMS[0]}")]
     goals += [follow_far(ros_client, f"/{arm}") for arm in ARMS[1:]]
     results = goals_in_flight(ros_client, goals)
@@ -133,7 +122,7 @@ def test_the_fleet_stops_with_goals_running(ros_client, signum):
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)
 def test_bringup_stops_every_node_cleanly(ros_client, signum, goal):
     node = NodeProcess("scara", "bringup")
-    started(node, *(marker for _, marker in list(IDLE.values())[:3]))
+    node.wait_for(*(marker for _, marker in list(IDLE.values())[:3]))
     results = goals_in_flight(ros_client, [move_far(ros_client)]) if goal else []
     output = stop(node, signum)
     assert output.count("stopped by SIGINT") == 3, output  # bringup passes SIGINT on

@@ -23,6 +23,7 @@ from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from scara_ros.core.params import ConfigError, ParamSpec, ParamValue, StringList, config_path
 from scara_ros.dds import PROFILE, use_scara_profile
@@ -128,9 +129,13 @@ def run(
     and a non-zero exit status.
     """
     argv = list(sys.argv if args is None else args)
+    stop_on_signals()  # a signal during start stops the node as soon as it is made
     try:
         use_scara_profile(dds_profile)
-        rclpy.init(args=with_default_params(argv, params_files))
+        rclpy.init(  # with no handlers of rclpy's: they race its executors (see stop_on_signals)
+            args=with_default_params(argv, params_files),
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
         node = make_node()
         gc.freeze()  # what start made lives on: spare each full collection from walking it
     except (ConfigError, InvalidParameterValueException) as error:
@@ -139,7 +144,6 @@ def run(
     except RCLError as error:  # e.g. DDS security asked for and impossible
         rclpy.try_shutdown()
         raise SystemExit(f"{argv[0]}: cannot start: {error}") from None
-    stop_on_signals()
     try:
         serve(node) if serve else spin_node(node, executor())
     finally:

@@ -20,7 +20,6 @@ import time
 from collections.abc import Callable, Iterable
 
 from rclpy.executors import Executor, ExternalShutdownException
-from rclpy.signals import uninstall_signal_handlers
 
 from scara_ros.nodes.executor import PoolExecutor
 
@@ -67,8 +66,8 @@ STOP = StopRequest()  # signals are the process's: so is the stop they request
 def stop_on_signals(signums: Iterable[signal.Signals] = STOP_SIGNALS) -> None:
     """From now on, ``signums`` request STOP, whatever the main thread is doing (waiting in
     ``rcl_wait`` too): the interpreter's C handler writes each signal's number to a pipe that
-    a thread of ours reads. Replaces rclpy's handlers. Call from the main thread."""
-    uninstall_signal_handlers()
+    a thread of ours reads. Call from the main thread, before ``rclpy.init``, which must
+    then install no handlers of its own (``SignalHandlerOptions.NO``)."""
     read_fd, write_fd = os.pipe()
     os.set_blocking(write_fd, False)
     for signum in signums:
