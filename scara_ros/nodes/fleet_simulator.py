@@ -45,8 +45,8 @@ from scara_ros.nodes.joint_simulator import (
     LiveSettings,
     dynamics,
 )
-from scara_ros.nodes.params import STOP_TIMEOUT_SEC, apply_live, declare, run
-from scara_ros.nodes.stop import spin
+from scara_ros.nodes.params import apply_live, declare, run
+from scara_ros.nodes.stop import STOP_TIMEOUT_SEC, spin
 
 ARMS = ParamSpec(
     "arms", "namespaces of the arms, relative to the node's", kind=StringList, read_only=True

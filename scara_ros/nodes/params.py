@@ -27,13 +27,12 @@ from rclpy.signals import SignalHandlerOptions
 
 from scara_ros.core.params import ConfigError, ParamSpec, ParamValue, StringList, config_path
 from scara_ros.dds import PROFILE, use_scara_profile
-from scara_ros.nodes.stop import STOP, spin, stop_on_signals
+from scara_ros.nodes.stop import STOP, STOP_TIMEOUT_SEC, spin, stop_on_signals
 from scara_ros.processes import exit_flushed
 
 RCLError = rclpy_implementation.RCLError
 
 DEFAULT_PARAMS_FILES = ("arm.yaml",)
-STOP_TIMEOUT_SEC = 2.0  # for the callbacks running at a stop (a goal aborts within a period)
 
 _ROS_TYPES = {
     float: Parameter.Type.DOUBLE,

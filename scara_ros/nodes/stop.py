@@ -6,9 +6,11 @@ destroys the nodes and only then shuts the context down.
 rclpy 7.1's own handlers are not used. On a signal its thread triggers the executors'
 guard conditions and then shuts every context down (``rcl_shutdown``, with no Python
 callbacks). An executor woken between the two finds its context still valid and waits again,
-for ever, since nothing wakes it after the shutdown (3 of about 125 SIGTERMs after a burst of
-IK calls), or builds its next wait set on the context being shut down (``RCLError: failed to
-initialize wait set``); and a goal ended after the shutdown cannot publish its status.
+for ever, since nothing wakes it after the shutdown (3 of 125 SIGTERMs after bursts of IK
+calls, ``benchmarks/bench_stop.py``: the hung node's last wake-up, by a guard condition, saw
+its context valid; a second SIGTERM's found it shut down), or builds its next wait set on
+the context being shut down (``RCLError: failed to initialize wait set``); and a goal ended
+after the shutdown cannot publish its status (``feedback publisher is invalid``).
 """
 
 from __future__ import annotations
@@ -24,8 +26,9 @@ from rclpy.executors import Executor, ExternalShutdownException
 from scara_ros.nodes.executor import PoolExecutor
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-DRAIN_TIMEOUT_SEC = 2.0  # for the callbacks running at STOP to end
+STOP_TIMEOUT_SEC = 2.0  # for the callbacks running at STOP to end (a goal's within a period)
 DRAIN_POLL_SEC = 0.05
+EVENTS_POLL_SEC = 0.1
 
 
 class StopRequest:
@@ -94,22 +97,21 @@ def spin(executor: Executor) -> None:
     condition triggered, so that wait returns at once. The arguments never change, so rclpy
     keeps one wait-set generator (see :mod:`scara_ros.client`).
     """
-    if not isinstance(executor, Executor):  # rclpy's C++ EventsExecutor: its shutdown ends it
-        STOP.on_request(executor.shutdown)
-        executor.spin()
-        return
     STOP.on_request(executor.wake)
     requested = STOP.requested
     try:
         while not requested() and executor.context.ok():
-            executor._spin_once_impl(None, requested)
+            if isinstance(executor, Executor):
+                executor._spin_once_impl(None, requested)
+            else:  # rclpy's EventsExecutor (benchmarks only): it waits holding the GIL
+                executor.spin_once(timeout_sec=EVENTS_POLL_SEC)
         if isinstance(executor, PoolExecutor):
             drain(executor)
     except ExternalShutdownException:  # the context shut down: stopping anyway
         pass
 
 
-def drain(executor: PoolExecutor, timeout_sec: float = DRAIN_TIMEOUT_SEC) -> None:
+def drain(executor: PoolExecutor, timeout_sec: float = STOP_TIMEOUT_SEC) -> None:
     """Spin ``executor`` while it is busy, for at most ``timeout_sec``: the callbacks running
     at STOP end (a goal aborts within a feedback period), and what they leave runs (rclpy
     sends a goal's result from a task of the executor)."""
