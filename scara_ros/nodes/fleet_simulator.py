@@ -14,13 +14,11 @@ together (:class:`scara_ros.core.physics.fleet_simulation.FleetSimulation`).
 
 from __future__ import annotations
 
-import contextlib
 import os
 import re
 import sys
 import threading
 
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -42,6 +40,7 @@ from scara_ros.ros.executor import PoolExecutor
 from scara_ros.ros.params import apply_live, declare, run, undeclared
 from scara_ros.ros.schema import FLEET_PARAMS, PER_ARM_PREFIX, initial_spec
 from scara_ros.ros.simulator_settings import GIL_SWITCH_INTERVAL, LiveSettings, dynamics
+from scara_ros.ros.stop import STOP_TIMEOUT_SEC, spin
 
 PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # rmw_fastrtps_cpp's, read at rclpy.init
 ARMS_PER_EXECUTOR = 10  # see serve()
@@ -186,7 +185,7 @@ def _live(values: dict) -> LiveSettings:
 
 def serve(node: FleetSimulatorNode) -> None:
     """Spin the fleet's node, and its arms' nodes in executors of ARMS_PER_EXECUTOR arms on
-    threads of their own, until shutdown.
+    threads of their own, until STOP; then wait for their callbacks.
 
     rclpy's executor rebuilds its whole wait set in Python at every wake-up: one executor
     for 100 arms (1 400 entities) held the interpreter for 31 % of the time while 10 arms
@@ -199,22 +198,17 @@ def serve(node: FleetSimulatorNode) -> None:
     for executor, group in zip(executors, groups, strict=True):
         for arm_node in group:
             executor.add_node(arm_node)
-        threads.append(threading.Thread(target=_spin, args=(executor,), name="arm executor"))
+        threads.append(threading.Thread(target=spin, args=(executor,), name="arm executor"))
         threads[-1].start()
     fleet_executor = PoolExecutor(num_threads=2)
     fleet_executor.add_node(node)
     try:
-        fleet_executor.spin()
+        spin(fleet_executor)
     finally:
-        for executor in (fleet_executor, *executors):
-            executor.shutdown(timeout_sec=1.0)
         for thread in threads:
-            thread.join(timeout=5.0)
-
-
-def _spin(executor: PoolExecutor) -> None:
-    with contextlib.suppress(ExternalShutdownException):  # the process is stopping
-        executor.spin()
+            thread.join(timeout=STOP_TIMEOUT_SEC)
+        for executor in (fleet_executor, *executors):
+            executor.shutdown(timeout_sec=STOP_TIMEOUT_SEC)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -8,6 +8,7 @@ arm's namespace, ``--ros-args -r __ns:=/arm1``), see :mod:`scara_ros.panel`.
 
 from __future__ import annotations
 
+import asyncio
 import errno
 import socket
 
@@ -19,6 +20,9 @@ from scara_ros.panel.bridge import ArmBridge
 from scara_ros.panel.web import make_app
 from scara_ros.ros.params import StartError, declare, run
 from scara_ros.ros.schema import PANEL_PARAMS
+from scara_ros.ros.stop import STOP
+
+SHUTDOWN_TIMEOUT_SEC = 2.0  # for the requests in flight at a stop
 
 
 class PanelNode(Node):
@@ -48,14 +52,27 @@ def listen(host: str, port: int) -> socket.socket:
 
 
 def serve(node: PanelNode) -> None:
-    """Serve the page until SIGINT or SIGTERM."""
+    """Serve the page until STOP (SIGINT or SIGTERM)."""
     bridge = ArmBridge(node)
     try:
-        print(f"scara panel: http://{node.host}:{node.port}/", flush=True)
-        app = make_app(bridge, node.model)
-        web.run_app(app, sock=node.socket, print=None, shutdown_timeout=2.0)
+        asyncio.run(serve_page(make_app(bridge, node.model), node))
     finally:
         bridge.stop()
+
+
+async def serve_page(app: web.Application, node: PanelNode) -> None:
+    """Serve ``app`` on the node's socket and print its address; until STOP."""
+    loop = asyncio.get_running_loop()
+    stopping = asyncio.Event()
+    STOP.on_request(lambda: loop.call_soon_threadsafe(stopping.set))
+    runner = web.AppRunner(app, handle_signals=False, shutdown_timeout=SHUTDOWN_TIMEOUT_SEC)
+    await runner.setup()
+    try:
+        await web.SockSite(runner, node.socket).start()
+        print(f"scara panel: http://{node.host}:{node.port}/", flush=True)
+        await stopping.wait()
+    finally:
+        await runner.cleanup()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -25,11 +25,12 @@ import rclpy
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterValueException
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.logging import LoggingSeverity, get_logger_level, set_logger_level
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 
 from scara_ros.core.params import (
     ConfigError,
@@ -40,8 +41,10 @@ from scara_ros.core.params import (
     flatten,
 )
 from scara_ros.dds import PROFILE, use_scara_profile
+from scara_ros.processes import exit_flushed
 from scara_ros.ros.node_help import ENTRY_POINTS, asks_for_help, entry_point_of, help_for_file
 from scara_ros.ros.schema import PER_ARM_PREFIX
+from scara_ros.ros.stop import STOP, STOP_TIMEOUT_SEC, spin, stop_on_signals
 
 RCLError = rclpy_implementation.RCLError
 UnknownROSArgsError = rclpy_implementation.UnknownROSArgsError
@@ -297,8 +300,8 @@ def init(argv: Sequence[str]) -> None:
     """``rclpy.init`` with rcl's own error logs held back: its error is raised as StartError."""
     before = get_logger_level("rcl")
     set_logger_level("rcl", LoggingSeverity.FATAL)
-    try:
-        rclpy.init(args=argv)
+    try:  # with no handlers of rclpy's: they race its executors (see stop_on_signals)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except UnknownROSArgsError as error:
         unknown = " ".join(re.findall(r"'([^']*)'", str(error)))  # str of a list of them
         raise StartError(f"unknown ROS argument {unknown} (-h goes before --ros-args)") from None
@@ -335,6 +338,7 @@ def run(
     if asks_for_help(argv):
         print(help_for_file(source, program))
         return
+    stop_on_signals()  # a signal during start stops the node as soon as it is made
     try:
         check_arguments(argv, entry_point_of(source))
         use_scara_profile(dds_profile)
@@ -348,9 +352,19 @@ def run(
         rclpy.try_shutdown()
         raise SystemExit(f"{program}: cannot start: {rcl_reason(error)}") from None
     try:
-        serve(node) if serve else rclpy.spin(node, executor())
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        serve(node) if serve else spin_node(node, executor())
     finally:
+        if STOP.reason:
+            node.get_logger().info(f"stopped by {STOP.reason}")
         node.destroy_node()
         rclpy.try_shutdown()
+    exit_flushed(0)
+
+
+def spin_node(node: Node, executor: Executor) -> None:
+    """Spin ``node`` on ``executor`` until STOP, then wait for its callbacks to end."""
+    executor.add_node(node)
+    try:
+        spin(executor)
+    finally:
+        executor.shutdown(timeout_sec=STOP_TIMEOUT_SEC)
