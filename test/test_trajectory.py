@@ -9,7 +9,7 @@ import threading
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from scara_ros.core.limits import (
@@ -77,6 +77,15 @@ def assert_within_limits(plan: Plan) -> None:
     assert (np.abs(s.acceleration) <= LIMITS.max_acceleration * (1 + SLACK) + SLACK).all()
     jerk_bound = LIMITS.max_jerk * np.diff(times)[:, None] * (1 + SLACK) + SLACK
     assert (np.abs(np.diff(s.acceleration, axis=0)) <= jerk_bound).all()
+
+
+def assert_passable(plan: Plan) -> None:
+    """Each segment ends in a state from which ruckig keeps the speed limits: a joint at
+    velocity v with acceleration a reaches |v| + a^2 / (2 max_jerk) before or after it."""
+    for segment in plan.segments:
+        velocity, acceleration = (np.array(x) for x in segment.final_state[1:])
+        peak = np.abs(velocity) + acceleration**2 / (2.0 * LIMITS.max_jerk)
+        assert (peak <= LIMITS.max_velocity).all(), (segment.final_state, peak)
 
 
 def assert_state(sample: JointSample, expected: JointSample, tolerance: float = 1e-12) -> None:
@@ -369,11 +378,21 @@ def test_velocity_scaling_helper_maps_zero_to_one_and_refuses_the_rest() -> None
 
 # --- waypoints --------------------------------------------------------------------------------
 
+AT_ZERO = JointSample.at_rest([0.0] * 4)
+# joint2 reached waypoint 1 at its 3.5 rad/s limit still speeding up: over it by 0.053 rad/s
+FULL_SPEED_WAYPOINTS = [[0.0, -2.0, 0.0, 0.0], [0.0, -1.0, 0.0, 0.0], [0.0] * 4, [0, 1.0, 0, 0]]
+FULL_SPEED_FACTORS = [1.0, 0.5, 0.375, 1.0]
+
 
 @given(
     current=moving_states(),
     waypoints=st.lists(positions(), min_size=1, max_size=4),
     factors=st.lists(st.floats(0.3, 2.0), min_size=4, max_size=4),
+)
+@example(
+    current=AT_ZERO,
+    waypoints=[np.array(w) for w in FULL_SPEED_WAYPOINTS],
+    factors=FULL_SPEED_FACTORS,
 )
 @settings(max_examples=50, deadline=None)
 def test_waypoints_are_passed_with_their_velocities_on_time_or_reported_late(
@@ -389,9 +408,10 @@ def test_waypoints_are_passed_with_their_velocities_on_time_or_reported_late(
     assert result.success, result.reason
     plan = result.plan
     assert_within_limits(plan)
+    assert_passable(plan)
     assert_state(plan.sample(0.0), current)
     velocities, accelerations = waypoint_states(
-        waypoints, requested, LIMITS.max_velocity, LIMITS.max_acceleration
+        waypoints, requested, LIMITS.max_velocity, LIMITS.max_acceleration, LIMITS.max_jerk
     )
     late = []
     for index, segment in enumerate(plan.segments):
@@ -430,13 +450,44 @@ def test_waypoint_states_follow_the_path_and_stop_where_a_joint_turns() -> None:
     waypoints = [[0.0, 0.0, 0.0, 0.0], [0.1, 0.1, 0.1, 0.0], [0.3, 0.0, 0.11, 0.0]]
     waypoints.append([0.6, 0.4, 0.4, 0.4])
     times = [0.0, 1.0, 2.0, 3.0]
-    velocities, accelerations = waypoint_states(waypoints, times, [0.15, 1, 1, 1], [9, 9, 9, 0.01])
+    velocities, accelerations = waypoint_states(
+        waypoints, times, [0.15, 1, 1, 1], [9, 9, 9, 0.01], [100.0] * 4
+    )
     assert not velocities[[0, -1]].any() and not accelerations[[0, -1]].any()
     np.testing.assert_allclose(velocities[1], [0.1333333333, 0.0, 2 * 0.1 * 0.01 / 0.11, 0])
     np.testing.assert_allclose(velocities[2], [0.15, 0.0, 2 * 0.01 * 0.29 / 0.3, 0.0])  # 0.24
     np.testing.assert_allclose(accelerations[1], (velocities[2] - velocities[0]) / 2.0)
-    np.testing.assert_allclose(accelerations[2, :3], (velocities[3] - velocities[1])[:3] / 2.0)
+    np.testing.assert_allclose(accelerations[2, 1:3], (velocities[3] - velocities[1])[1:3] / 2.0)
+    assert accelerations[2, 0] == 0.0  # at its speed limit: any would take it beyond
     assert accelerations[2, 3] == 0.0
+
+
+def test_waypoint_accelerations_let_a_joint_pass_within_its_speed_limit() -> None:
+    waypoints = np.zeros((4, 4))
+    waypoints[:, 0] = [0.0, 0.9, 1.9, 2.0]  # slopes 0.9, 1 and 0.1 rad/s
+    velocities, accelerations = waypoint_states(
+        waypoints, [0, 1, 2, 3], [1] * 4, [1] * 4, [0.01] * 4
+    )
+    speed, jerk = velocities[1, 0], 0.01
+    assert speed == pytest.approx(2 * 0.9 / 1.9) and 0.0 < speed < 1.0
+    # the central difference, 0.091 rad/s^2, would ramp to 0 only at 1.36 rad/s
+    assert accelerations[1, 0] == pytest.approx(math.sqrt(2 * jerk * (1 - speed)), rel=1e-8)
+    assert speed + accelerations[1, 0] ** 2 / (2 * jerk) <= 1.0
+
+
+def test_a_waypoint_at_full_speed_is_passed_within_the_limits() -> None:
+    """Found by Hypothesis: joint2 reached waypoint 1 at its 3.5 rad/s limit with 4 rad/s^2
+    still speeding it up, a state from which ruckig's next segment braked at 3.553 rad/s."""
+    untimed = plan_waypoints(LIMITS, AT_ZERO, FULL_SPEED_WAYPOINTS)
+    needed = [s.duration for s in untimed.plan.segments]
+    scaled = [f * d + 0.01 for f, d in zip(FULL_SPEED_FACTORS, needed, strict=True)]
+    result = plan_waypoints(LIMITS, AT_ZERO, FULL_SPEED_WAYPOINTS, np.cumsum(scaled))
+    assert result.success, result.reason
+    assert_within_limits(result.plan)
+    assert_passable(result.plan)
+    full_speed = result.plan.segments[1]
+    assert full_speed.final_velocity[1] == LIMITS.max_velocity[1]
+    assert full_speed.final_acceleration[1] == 0.0
 
 
 def test_a_dense_timed_path_is_followed_without_stopping_on_time() -> None:

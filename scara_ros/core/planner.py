@@ -15,11 +15,12 @@ jerk is piecewise constant; a velocity above a scaled limit at t = 0 is braked d
   from where the arm stopped.
 - waypoints: segment k runs from waypoint k-1 to waypoint k, which the arm passes with a
   velocity and an acceleration (estimated from the requested times by
-  :func:`waypoint_states`, from velocities if given; at rest where there are no times, and
-  at the first and last waypoint); a requested time from start stretches the segment to
-  arrive then (ruckig's ``minimum_duration``), or, if the limits need longer, the waypoint
-  is reported late. A waypoint state with which a segment would leave the joint limits on
-  its way is dropped: the arm passes that waypoint at rest.
+  :func:`waypoint_states`, from velocities if given; the acceleration no larger than the
+  jerk limit lets a joint pass at that velocity within its speed limit; at rest where there
+  are no times, and at the first and last waypoint); a requested time from start stretches
+  the segment to arrive then (ruckig's ``minimum_duration``), or, if the limits need
+  longer, the waypoint is reported late. A waypoint state with which a segment would leave
+  the joint limits on its way is dropped: the arm passes that waypoint at rest.
 
 Each segment brings its joints to within ruckig's precision (1e-8 rad or m, 1e-8 per s) of
 its goal, so a goal on a limit may be passed by that much; the next segment starts exactly
@@ -63,6 +64,7 @@ from scara_ros.core.ruckig_calls import (
 from scara_ros.core.sample import JointSample
 
 _LATE_SLACK = 1e-9  # s: an arrival this close after its requested time is on time (rounding)
+_PASSING_MARGIN = 1.0 - 1e-9  # factor of passing_acceleration's bound (see there)
 
 
 def _position_list(model: ScaraModel, name: str, value: Any) -> list[float]:
@@ -136,6 +138,7 @@ def waypoint_states(
     times: Any,
     max_velocity: Any,
     max_acceleration: Any,
+    max_jerk: Any,
     velocities: Any = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(M, 4) velocities and accelerations (per s, s^2) with which to pass (M, 4) waypoints
@@ -145,7 +148,8 @@ def waypoint_states(
     harmonic mean of the slopes of the two segments around it (monotone: the joint does not
     overshoot), 0 where it turns or stops. Accelerations: the central difference of the
     velocities. Both 0 at the first and the last waypoint, and within +-``max_velocity`` and
-    +-``max_acceleration`` (4,).
+    +-``max_acceleration`` (4,); each acceleration also within :func:`passing_acceleration`
+    of its velocity under ``max_jerk`` (4,), so the speed stays within its limit around it.
     """
     waypoints = np.asarray(waypoints, dtype=float)
     accelerations = np.zeros_like(waypoints)
@@ -155,9 +159,25 @@ def waypoint_states(
         return np.asarray(velocities, dtype=float), accelerations
     times, velocities = np.asarray(times, dtype=float), np.asarray(velocities, dtype=float)
     central = (velocities[2:] - velocities[:-2]) / (times[2:] - times[:-2])[:, None]
-    bound = np.asarray(max_acceleration)
+    passing = passing_acceleration(velocities[1:-1], max_velocity, max_jerk)
+    bound = np.minimum(max_acceleration, passing)
     accelerations[1:-1] = np.clip(central, -bound, bound)
     return velocities, accelerations
+
+
+def passing_acceleration(velocity: Any, max_velocity: Any, max_jerk: Any) -> np.ndarray:
+    """Largest |acceleration| (per s^2) with which joints at ``velocity`` (..., 4) (per s)
+    can pass a waypoint with their speed within ``max_velocity`` (4,) under ``max_jerk`` (4,)
+    (per s^3); 0 at or beyond ``max_velocity``.
+
+    A joint at velocity v with acceleration a and a jerk of at most j has a speed of at least
+    |v| + a^2 / (2 j) while a ramps from or to 0 (before the waypoint if a slows it, after it
+    if a speeds it up), hence |a| <= sqrt(2 j (max - |v|)). Ruckig keeps its limits only from
+    such states (from others it brakes, overshooting). 1e-9 smaller, for rounding and for the
+    1e-9 lower jerk of a retry in with_nudged_jerk.
+    """
+    headroom = np.maximum(np.asarray(max_velocity) - np.abs(velocity), 0.0)
+    return _PASSING_MARGIN * np.sqrt(2.0 * np.asarray(max_jerk) * headroom)
 
 
 def _monotone_velocities(waypoints: np.ndarray, times: Any, bound: np.ndarray) -> np.ndarray:
@@ -289,8 +309,9 @@ class Planner:
             accelerations = np.zeros((len(goals), DOFS))
             velocities = accelerations if velocities is None else velocities
         else:
+            limits = self.limits
             velocities, accelerations = waypoint_states(
-                goals, times, max_velocity, self.limits.max_acceleration, velocities
+                goals, times, max_velocity, limits.max_acceleration, limits.max_jerk, velocities
             )
         return [
             RuckigState(goal, tuple(v), tuple(a))
