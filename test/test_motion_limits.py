@@ -15,6 +15,7 @@ from scara_ros.core.motion.limits import (
     MotionLimits,
     effective_velocity_scaling,
 )
+from scara_ros.core.outcome import ErrorCode
 from scara_ros.core.params import ConfigError, config_path, load_params_file
 
 pytestmark = pytest.mark.core
@@ -62,11 +63,13 @@ def test_missing_limit_is_a_config_error() -> None:
 
 
 def test_velocity_scaling_helper_maps_zero_to_one_and_refuses_the_rest() -> None:
-    assert effective_velocity_scaling(0.0) == (1.0, "")
-    assert effective_velocity_scaling(0.25) == (0.25, "")
-    assert effective_velocity_scaling(1.0) == (1.0, "")
+    assert effective_velocity_scaling(0.0) == 1.0
+    assert effective_velocity_scaling(0.25) == 0.25
+    assert effective_velocity_scaling(1.0) == 1.0
     for bad in (-0.5, 1.01, math.nan, math.inf):
-        reason = effective_velocity_scaling(bad)[1]
+        refusal = effective_velocity_scaling(bad)
+        assert refusal.code == ErrorCode.INVALID_GOAL
+        reason = refusal.reason
         assert reason == f"velocity_scaling = {bad} must be in (0, 1] (or 0 for 1.0)"
 
 

@@ -40,11 +40,11 @@ class IKServiceNode(Node):
         seed = joint_vector(self.model, request.seed, "seed", allow_empty=True)
         if isinstance(seed, Verdict):
             return _refuse(response, seed.reason)
-        q, problem = solve_pose(
+        q = solve_pose(
             self.model, request.position, request.yaw, request.elbow, request.method, seed
         )
-        if problem:
-            return _refuse(response, problem)
+        if isinstance(q, Verdict):
+            return _refuse(response, q.reason)
         response.success = True
         response.solution = JointState(name=list(JOINT_NAMES), position=q)
         response.solution.header.stamp = self.get_clock().now().to_msg()

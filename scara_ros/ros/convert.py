@@ -93,8 +93,8 @@ def solve_pose(
     elbow: str,
     method: str = "",
     seed: Sequence[float] | None = None,
-) -> tuple[list[float] | None, str]:
-    """IK of one tool pose given as message fields: (joint values, '') or (None, the reason).
+) -> list[float] | Verdict:
+    """IK of one tool pose given as message fields: the joint values, or the Verdict why not.
 
     An empty ``method`` is the default, geometric.
     """

@@ -79,16 +79,16 @@ class MotionServer:
         mode = request.mode or MODES[0]
         if mode not in MODES:
             return _invalid(f"unknown mode {request.mode!r}, expected one of {', '.join(MODES)}")
-        scaling, problem = effective_velocity_scaling(request.velocity_scaling)
-        if problem:
-            return _invalid(problem)
+        scaling = effective_velocity_scaling(request.velocity_scaling)
+        if isinstance(scaling, Verdict):
+            return scaling
         model = snapshot.limits.model
         if isinstance(request, MoveJoints.Goal):
             target = joint_vector(model, request.positions, "positions")
             return target if isinstance(target, Verdict) else MoveGoal(target, mode, scaling)
         seed = list(snapshot.position)
-        q, problem = solve_pose(model, request.position, request.yaw, request.elbow, seed=seed)
-        return _invalid(problem) if problem else MoveGoal(np.array(q), mode, scaling)
+        q = solve_pose(model, request.position, request.yaw, request.elbow, seed=seed)
+        return q if isinstance(q, Verdict) else MoveGoal(np.array(q), mode, scaling)
 
     def check_goal(self, request) -> GoalResponse:
         """Accept a goal that can be planned from the reference now; keep the goal and its

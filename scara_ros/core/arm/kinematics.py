@@ -31,6 +31,7 @@ from scara_ros.core.arm.model import (
 )
 from scara_ros.core.arrays import Scalar, cos_sin
 from scara_ros.core.names import ELBOWS, IK_METHODS
+from scara_ros.core.outcome import ErrorCode, Verdict
 
 TWO_PI = 2.0 * np.pi
 _BATCH_CHUNK = 16384  # IK poses per numpy pass: 128 KiB temporaries, well inside an L2 cache
@@ -306,8 +307,10 @@ def solve_ik(
         seed = _broadcast(seed, (count, 4))
     if count == 1:
         seed_row = None if seed is None else seed[0].tolist()
-        q, reason = solve_ik_pose(model, target[0].tolist(), yaw.item(), elbow, method, seed_row)
-        return IKResult(np.array([q or [math.nan] * 4]), np.array([q is not None]), (reason,))
+        q = solve_ik_pose(model, target[0].tolist(), yaw.item(), elbow, method, seed_row)
+        if isinstance(q, Verdict):
+            return IKResult(np.full((1, 4), np.nan), np.array([False]), (q.reason,))
+        return IKResult(np.array([q]), np.array([True]), ("",))
     option_error = _option_error(elbow, method)
     if option_error:
         return IKResult(
@@ -324,20 +327,20 @@ def solve_ik_pose(
     elbow: str = "",
     method: str = "geometric",
     seed: Sequence[float] | None = None,
-) -> tuple[list[float] | None, str]:
+) -> list[float] | Verdict:
     """``solve_ik`` of one pose in Python floats, no numpy: the fast path of the nodes.
 
-    position (x, y, z) m, yaw rad, seed (q1, q2, d3, q4) or None. Returns the joint values
-    and '', or None and the reason.
+    position (x, y, z) m, yaw rad, seed (q1, q2, d3, q4) or None. Returns the joint values,
+    or the INVALID_GOAL Verdict that says why there are none.
     """
     option_error = _option_error(elbow, method)
     if option_error:
-        return None, option_error
+        return Verdict(ErrorCode.INVALID_GOAL, option_error)
     seed = None if seed is None else list(seed)
     target = _planar_target(FLOAT_PRIMITIVES, model, *position, yaw, seed)
     solution = _solve(FLOAT_PRIMITIVES, model, target, elbow, method)
     if solution.success:
-        return list(solution.chosen), ""
+        return list(solution.chosen)
     reason = _failure_reason(
         model,
         _pose_inputs(target),
@@ -345,7 +348,7 @@ def solve_ik_pose(
         math.sqrt(target.r2),
         {side: list(branch) for side, branch in solution.branches.items()},
     )
-    return None, reason
+    return Verdict(ErrorCode.INVALID_GOAL, reason)
 
 
 def _broadcast(value: Any, shape: tuple[int, ...]) -> np.ndarray:

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from scara_ros.core.arm.model import JOINT_NAMES, ScaraModel, load_model
+from scara_ros.core.outcome import ErrorCode, Verdict
 from scara_ros.core.params import (
     ConfigError,
     ParamSpec,
@@ -153,9 +154,10 @@ def scaling_error(velocity_scaling: float) -> str:
     return f"velocity_scaling = {velocity_scaling} must be in (0, 1]"
 
 
-def effective_velocity_scaling(requested: float) -> tuple[float, str]:
-    """The scaling to plan with and '' (0, unset in a ROS message, means 1.0), or the reason."""
+def effective_velocity_scaling(requested: float) -> float | Verdict:
+    """The scaling to plan with (0, unset in a ROS message, means 1.0), or the INVALID_GOAL
+    Verdict that refuses it."""
     if requested == 0.0:
-        return 1.0, ""
+        return 1.0
     reason = scaling_error(requested)
-    return requested, reason and f"{reason} (or 0 for 1.0)"
+    return Verdict(ErrorCode.INVALID_GOAL, f"{reason} (or 0 for 1.0)") if reason else requested
