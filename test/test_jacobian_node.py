@@ -97,12 +97,14 @@ def test_pose_and_twist_follow_joint_states(ros_client, topics):
     np.testing.assert_allclose(got, expected, atol=1e-12)
 
 
-def test_non_finite_joint_states_publish_nothing(ros_client, topics):
+# NaN, and finite angles whose sum q1 + q2 overflows (the pose would be NaN)
+@pytest.mark.parametrize("q", [[math.nan, 0.0, 0.1, 0.0], [1.5e308, 1.5e308, 0.1, 0.0]])
+def test_non_finite_joint_states_publish_nothing(ros_client, topics, q):
     inboxes, publishers = topics
     ros_client.spin_until(lambda: False, timeout=0.5)  # answers to earlier tests arrive
     count = len(inboxes["pose"].messages)
     for _ in range(5):
-        publishers["joint_states"].publish(joint_state([math.nan, 0.0, 0.1, 0.0]))
+        publishers["joint_states"].publish(joint_state(q))
         ros_client.spin_until(lambda: False, timeout=0.1)
     assert len(inboxes["pose"].messages) == count
     published = [m.pose.position for m in inboxes["pose"].messages]

@@ -77,8 +77,15 @@ class JacobianNode(Node):
                 "joint_states velocities overflow the tool twist", throttle_duration_sec=5.0
             )
             return
-        self.q = q
         position, yaw = forward(self.model, q)
+        if not (np.isfinite(position).all() and np.isfinite(yaw)):
+            self.get_logger().warn(
+                f"joint_states positions {q.tolist()} overflow the tool pose (q1 + q2 or"
+                " q1 + q2 - q4 beyond the float range)",
+                throttle_duration_sec=5.0,
+            )
+            return
+        self.q = q
         pose = PoseStamped()
         pose.header.stamp = msg.header.stamp
         pose.header.frame_id = self.base_frame
