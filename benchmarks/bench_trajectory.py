@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # measure this sou
 
 from scara_ros.core.motion.limits import MotionLimits, load_motion_limits
 from scara_ros.core.motion.planner import plan_move
-from scara_ros.core.motion.reference import planner
+from scara_ros.core.motion import planner
 from scara_ros.core.sample import JointSample
 
 MAX_MICROSECONDS = 50.0
