@@ -23,9 +23,9 @@ import ruckig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # measure this source tree
 
+from scara_ros.core.motion import planner
 from scara_ros.core.motion.limits import MotionLimits, load_motion_limits
 from scara_ros.core.motion.planner import plan_move
-from scara_ros.core.motion import planner
 from scara_ros.core.sample import JointSample
 
 MAX_MICROSECONDS = 50.0
