@@ -1,11 +1,12 @@
 """Every entry point stops at SIGINT and at SIGTERM, idle and with goals running: exit status
 0 within STOP_LIMIT_SEC, goals in flight aborted (the client hears so), and nothing printed
-but what stopped."""
+but what stopped (no stack of a stalled teardown: stop.bounded_teardown)."""
 
 from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -22,7 +23,7 @@ pytestmark = pytest.mark.ros
 
 STOP_LIMIT_SEC = 3.0
 SIGNALS = [signal.SIGINT, signal.SIGTERM]
-FORBIDDEN = ("Traceback", "nanobind", "leaked", "[ERROR]")
+FORBIDDEN = ("Traceback", "nanobind", "leaked", "[ERROR]", "(most recent call first)")
 ARMS = ["cell1/arm1", "cell1/arm2", "cell2/arm1"]
 FAR = [2.0, -2.0, 0.3, 4.0]  # from the initial positions: seconds of motion at low scaling
 
@@ -129,3 +130,32 @@ def test_bringup_stops_every_node_cleanly(ros_client, signum, goal):
     assert output.rstrip().endswith("stopped every node"), output
     if goal:
         assert_aborted(ros_client, results)
+
+
+STALLED = """
+import ctypes, time
+from scara_ros.ros.stop import STOP, bounded_teardown
+STOP.request("SIGINT")
+with bounded_teardown("stalled", 0.2):
+    {stall}
+"""
+
+
+def run_stalled(stall: str) -> tuple[subprocess.CompletedProcess, float]:
+    """A process that stops and then stalls in its teardown; its result and wall time (s)."""
+    start = time.monotonic()
+    code = STALLED.format(stall=stall)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=10)
+    return done, time.monotonic() - start
+
+
+def test_a_stalled_teardown_ends_the_process_in_time():
+    done, elapsed = run_stalled("time.sleep(10)")
+    assert done.returncode == 0 and elapsed < 5.0, (elapsed, done.stderr)
+    assert done.stderr == "stalled: stopped; teardown still running after 0.2 s: exiting\n"
+
+
+def test_a_teardown_stalled_holding_the_gil_ends_with_its_stack():
+    done, elapsed = run_stalled("ctypes.PyDLL(None).sleep(10)  # C, holding the GIL")
+    assert done.returncode == 1 and elapsed < 5.0, (elapsed, done.stderr)
+    assert "(most recent call first)" in done.stderr and "line 6 in <module>" in done.stderr

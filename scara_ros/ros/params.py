@@ -44,7 +44,13 @@ from scara_ros.dds import PROFILE, use_scara_profile
 from scara_ros.processes import exit_flushed
 from scara_ros.ros.node_help import ENTRY_POINTS, asks_for_help, entry_point_of, help_for_file
 from scara_ros.ros.schema import PER_ARM_PREFIX
-from scara_ros.ros.stop import STOP, STOP_TIMEOUT_SEC, spin, stop_on_signals
+from scara_ros.ros.stop import (
+    STOP,
+    STOP_TIMEOUT_SEC,
+    bounded_teardown,
+    spin,
+    stop_on_signals,
+)
 
 RCLError = rclpy_implementation.RCLError
 UnknownROSArgsError = rclpy_implementation.UnknownROSArgsError
@@ -356,8 +362,9 @@ def run(
     finally:
         if STOP.reason:
             node.get_logger().info(f"stopped by {STOP.reason}")
-        node.destroy_node()
-        rclpy.try_shutdown()
+        with bounded_teardown(program):
+            node.destroy_node()
+            rclpy.try_shutdown()
     exit_flushed(0)
 
 

@@ -11,24 +11,34 @@ calls, ``benchmarks/bench_stop.py``: the hung node's last wake-up, by a guard co
 its context valid; a second SIGTERM's found it shut down), or builds its next wait set on
 the context being shut down (``RCLError: failed to initialize wait set``); and a goal ended
 after the shutdown cannot publish its status (``feedback publisher is invalid``).
+
+What follows STOP (destroying the nodes, shutting rclpy down) runs under
+:func:`bounded_teardown`: a stall there ends the process within TEARDOWN_TIMEOUT_SEC (one
+of 330 teardowns under load: 1.84 s in ``Node.destroy_node`` of the Jacobian node, while its
+peers exited), instead of keeping ``scara bringup`` and its caller waiting.
 """
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
+import sys
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 
 from rclpy.executors import Executor, ExternalShutdownException
 
+from scara_ros.processes import exit_flushed
 from scara_ros.ros.executor import PoolExecutor
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 STOP_TIMEOUT_SEC = 2.0  # for the callbacks running at STOP to end (a goal's within a period)
 DRAIN_POLL_SEC = 0.05
 EVENTS_POLL_SEC = 0.1
+TEARDOWN_TIMEOUT_SEC = 1.0  # destroy_node + try_shutdown: under 0.2 s but 1 in 330 (load)
 
 
 class StopRequest:
@@ -118,3 +128,30 @@ def drain(executor: PoolExecutor, timeout_sec: float = STOP_TIMEOUT_SEC) -> None
     deadline = time.monotonic() + timeout_sec
     while executor.busy() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=DRAIN_POLL_SEC)
+
+
+@contextmanager
+def bounded_teardown(program: str, timeout_sec: float = TEARDOWN_TIMEOUT_SEC) -> Iterator[None]:
+    """Within, a stall of ``timeout_sec`` s ends the process with one line on stderr and
+    status 0 (1 if no STOP was requested: the node failed): what is left then, destroying
+    DDS entities once the work is done, is not worth keeping ``scara bringup`` and its
+    caller waiting. If the main thread stalls in rcl or Fast DDS holding the GIL, no Python
+    thread can run: faulthandler's C watchdog then ends the process after twice the time,
+    with every thread's stack on stderr, and status 1."""
+    timer = threading.Timer(timeout_sec, _end_stalled, args=(program, timeout_sec))
+    timer.daemon = True
+    timer.start()
+    faulthandler.dump_traceback_later(2 * timeout_sec, exit=True)
+    try:
+        yield
+    finally:
+        timer.cancel()
+        faulthandler.cancel_dump_traceback_later()
+
+
+def _end_stalled(program: str, timeout_sec: float) -> None:
+    print(
+        f"{program}: stopped; teardown still running after {timeout_sec:g} s: exiting",
+        file=sys.stderr,
+    )
+    exit_flushed(0 if STOP.requested() else 1)
