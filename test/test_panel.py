@@ -295,7 +295,9 @@ def test_a_stopped_move_reads_canceled_at_its_percentage_once_the_arm_is_at_rest
     assert canceled and 0 < int(canceled[1]) < 100, final
     lines = this_move(recorded(page, "progress"))
     first_canceled = next(k for k, line in enumerate(lines) if "canceled" in line)
-    assert all(line == final for line in lines[first_canceled:]), lines  # never moving again
+    # never moving again: the result may come before the page's first state at rest, so the
+    # line reads "canceled at N %" until that state, then adds that the arm is at rest
+    assert all(final.startswith(line) for line in lines[first_canceled:]), lines
     assert any(re.search(r"moving, \d+ %", line) for line in lines[:first_canceled]), lines
     assert any(line.startswith("simultaneous move: stopping at") for line in lines), lines
     assert percentages(lines) == sorted(percentages(lines)), lines
