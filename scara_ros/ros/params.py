@@ -363,6 +363,11 @@ def run(
         if STOP.reason:
             node.get_logger().info(f"stopped by {STOP.reason}")
         with bounded_teardown(program):
+            # a wait-set generator an executor left in a reference cycle keeps the node's
+            # handle in use, and rclpy's destroy_node then spins for ever holding the GIL
+            # (seen once: scara_ik_service at 80 % CPU in destroy_when_not_in_use for 53 min
+            # after 'stopped by SIGINT'); collect such cycles first (gc.freeze spares the rest)
+            gc.collect()
             node.destroy_node()
             rclpy.try_shutdown()
     exit_flushed(0)
