@@ -73,8 +73,9 @@ def test_publishes_at_the_configured_rate_holding_position(ros_client, states):
     assert ros_client.spin_until(lambda: sent_over(states, start, 2.0), timeout=10)
     sent = np.array([t for t, _ in states[start:]])
     messages = [m for _, m in states[start:]]
-    # counted by when the simulator sent them: the test process may take them late
-    assert np.count_nonzero(sent < sent[0] + 2.0) == pytest.approx(2.0 * RATE, rel=0.05)
+    # timed by when the simulator sent them (the test process may take them late); the
+    # median interval, as one stall of a loaded machine slips time (pacing.MAX_LAG_SEC)
+    assert np.median(np.diff(sent)) == pytest.approx(1.0 / RATE, rel=0.05)
     for msg in messages:
         assert list(msg.name) == list(JOINT_NAMES)
         assert np.isfinite(msg.position).all() and np.isfinite(msg.velocity).all()
