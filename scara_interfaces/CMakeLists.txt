@@ -13,8 +13,10 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/SolveFK.srv"
   "srv/ComputeJacobian.srv"
   "srv/Step.srv"
+  "srv/SetPayload.srv"
   "action/MoveJoints.action"
   "action/MoveToPose.action"
+  "action/MoveLinear.action"
   DEPENDENCIES action_msgs builtin_interfaces geometry_msgs sensor_msgs
 )
 
