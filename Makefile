@@ -9,10 +9,9 @@ export RMW_IMPLEMENTATION := rmw_fastrtps_cpp
 
 INTERFACE_SOURCES := $(wildcard scara_interfaces/CMakeLists.txt scara_interfaces/package.xml \
 	scara_interfaces/cmake/*.cmake scara_interfaces/srv/*.srv scara_interfaces/action/*.action)
-CONTROL_MSGS := $(CURDIR)/vendor/control_msgs
-CONTROL_MSGS_SOURCES := $(wildcard $(CONTROL_MSGS)/CMakeLists.txt $(CONTROL_MSGS)/package.xml \
-	$(CONTROL_MSGS)/*/*.msg $(CONTROL_MSGS)/*/*.srv $(CONTROL_MSGS)/*/*.action \
-	scara_interfaces/cmake/*.cmake)
+# the sources of a vendored interface package (vendor/PACKAGE): $(call vendored_sources,PACKAGE)
+vendored_sources = $(wildcard vendor/$(1)/CMakeLists.txt vendor/$(1)/package.xml \
+	vendor/$(1)/*/*.msg vendor/$(1)/*/*.srv vendor/$(1)/*/*.action scara_interfaces/cmake/*.cmake)
 
 .PHONY: setup test test-core lint browser demo docs bench clean
 setup: $(VENV)/.scara_ros
@@ -34,15 +33,23 @@ $(VENV)/.scara_interfaces: $(VENV)/.requirements $(INTERFACE_SOURCES)
 	$(call interfaces,scara_interfaces,$(BUILD))
 	touch $@
 
-# control_msgs: the distribution's where one can be imported (a sourced Jazzy install), else
-# the vendored subset, built into the venv (and rebuilt there when its sources change)
-$(VENV)/.control_msgs: $(VENV)/.requirements $(CONTROL_MSGS_SOURCES)
-	if ! $(BIN)/python -c "import control_msgs.action" 2> /dev/null || $(BIN)/python -c \
-		"import control_msgs; assert control_msgs.__path__[0].startswith('$(VENV)/')"; then \
-		$(call interfaces,$(CONTROL_MSGS),$(CURDIR)/build/control_msgs); fi
+# control_msgs and tf2_msgs (no wheels): the distribution's where one can be imported (a
+# sourced Jazzy install), else the vendored subset in vendor/, built into the venv (and rebuilt
+# there when its sources change): $(call vendored,PACKAGE,MODULE THAT MUST IMPORT)
+vendored = if ! $(BIN)/python -c "import $(2)" 2> /dev/null || $(BIN)/python -c \
+		"import $(1); assert $(1).__path__[0].startswith('$(VENV)/')"; then \
+		$(call interfaces,$(CURDIR)/vendor/$(1),$(CURDIR)/build/$(1)); fi
+
+$(VENV)/.control_msgs: $(VENV)/.requirements $(call vendored_sources,control_msgs)
+	$(call vendored,control_msgs,control_msgs.action)
 	touch $@
 
-$(VENV)/.scara_ros: $(VENV)/.scara_interfaces $(VENV)/.control_msgs setup.py setup.cfg package.xml resource/scara_ros \
+$(VENV)/.tf2_msgs: $(VENV)/.requirements $(call vendored_sources,tf2_msgs)
+	$(call vendored,tf2_msgs,tf2_msgs.msg)
+	touch $@
+
+$(VENV)/.scara_ros: $(VENV)/.scara_interfaces $(VENV)/.control_msgs $(VENV)/.tf2_msgs \
+		setup.py setup.cfg package.xml resource/scara_ros \
 		$(wildcard config/* urdf/*) $(shell find scara_ros -type f -not -path "*__pycache__*")
 	rm -rf build/lib  # setuptools would reinstall stale copies of deleted modules
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps \

@@ -6,13 +6,9 @@ must equal those of upstream Jazzy control_msgs; a subscriber checks one of them
 
 from __future__ import annotations
 
-import json
-import os
-import sys
-from pathlib import Path
-
 import pytest
 from control_msgs.msg import JointTrajectoryControllerState
+from installed import generated_type_hashes
 
 pytestmark = pytest.mark.ros
 
@@ -53,20 +49,9 @@ UPSTREAM = {
 }
 
 
-def share_directory() -> Path:
-    """share/control_msgs of the installed package: the ament prefixes, else this venv."""
-    prefixes = [*os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep), sys.prefix]
-    for prefix in filter(None, prefixes):
-        share = Path(prefix) / "share" / "control_msgs"
-        if share.is_dir():
-            return share
-    raise AssertionError(f"no share/control_msgs under {prefixes}")
-
-
 @pytest.mark.parametrize("interface", sorted(UPSTREAM))
 def test_generated_type_hashes_equal_upstream(interface):
-    description = json.loads((share_directory() / f"{interface}.json").read_text())
-    hashes = {entry["type_name"]: entry["hash_string"] for entry in description["type_hashes"]}
+    hashes = generated_type_hashes("control_msgs", interface)
     kind = interface.split("/")[0]
     for name, upstream in UPSTREAM[interface].items():
         assert hashes[f"control_msgs/{kind}/{name}"] == f"RIHS01_{upstream}"
