@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from scara_ros.core.arm.frames import joint_transforms, robot_chain, transform_matrix
 from scara_ros.core.arm.kinematics import forward_transform
 from scara_ros.core.arm.model import JOINT_NAMES, load_model
 from scara_ros.core.params import config_path, load_params_file
@@ -44,25 +45,35 @@ def origin(joint: ET.Element) -> np.ndarray:
     return transform
 
 
-def urdf_tool_transform(q: np.ndarray) -> np.ndarray:
-    """base_link -> tool0 by walking the URDF's joint chain."""
+def urdf_chain() -> list[ET.Element]:
+    """The URDF's joints from base_link to tool0."""
     joints = {j.find("child").get("link"): j for j in ET.parse(URDF).getroot().iter("joint")}
     chain, link = [], "tool0"
     while link in joints:
         chain.insert(0, joints[link])
         link = joints[link].find("parent").get("link")
     assert link == "base_link"
+    return chain
+
+
+def urdf_joint_transform(joint: ET.Element, q: np.ndarray) -> np.ndarray:
+    """Parent link -> child link of URDF ``joint`` at joint positions ``q``."""
+    motion = np.eye(4)
+    if joint.get("type") != "fixed":
+        value = q[JOINT_NAMES.index(joint.get("name"))]
+        axis = np.array(joint.find("axis").get("xyz").split(), dtype=float)
+        if joint.get("type") == "prismatic":
+            motion[:3, 3] = axis * value
+        else:
+            motion[:3, :3] = rotation(axis, value)
+    return origin(joint) @ motion
+
+
+def urdf_tool_transform(q: np.ndarray) -> np.ndarray:
+    """base_link -> tool0 by walking the URDF's joint chain."""
     transform = np.eye(4)
-    for joint in chain:
-        motion = np.eye(4)
-        if joint.get("type") != "fixed":
-            value = q[JOINT_NAMES.index(joint.get("name"))]
-            axis = np.array(joint.find("axis").get("xyz").split(), dtype=float)
-            if joint.get("type") == "prismatic":
-                motion[:3, 3] = axis * value
-            else:
-                motion[:3, :3] = rotation(axis, value)
-        transform = transform @ origin(joint) @ motion
+    for joint in urdf_chain():
+        transform = transform @ urdf_joint_transform(joint, q)
     return transform
 
 
@@ -70,6 +81,21 @@ def test_urdf_forward_kinematics_matches_the_dh_model():
     rng = np.random.default_rng(11)
     for q in rng.uniform(MODEL.lower, MODEL.upper, size=(200, 4)):
         np.testing.assert_allclose(urdf_tool_transform(q), forward_transform(MODEL, q), atol=1e-12)
+
+
+def test_each_link_transform_of_the_chain_is_the_urdf_joints():
+    """What /tf and /tf_static carry is what robot_state_publisher computes from the file."""
+    chain = robot_chain(MODEL)
+    urdf = urdf_chain()
+    assert [(j.name, j.kind, j.parent, j.child) for j in chain] == [
+        (j.get("name"), j.get("type"), j.find("parent").get("link"), j.find("child").get("link"))
+        for j in urdf
+    ]
+    rng = np.random.default_rng(12)
+    for q in rng.uniform(MODEL.lower, MODEL.upper, size=(50, 4)):
+        transforms = transform_matrix(*joint_transforms(chain, q))
+        for transform, joint in zip(transforms, urdf, strict=True):
+            np.testing.assert_allclose(transform, urdf_joint_transform(joint, q), atol=1e-12)
 
 
 def test_urdf_joint_limits_are_the_configured_ones():

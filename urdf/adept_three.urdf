@@ -106,7 +106,7 @@
   <joint name="tool0_joint" type="fixed">
     <parent link="link4"/>
     <child link="tool0"/>
-    <origin xyz="0 0 0.1" rpy="0 0 0"/>
+    <origin xyz="0.0 0.0 0.1" rpy="0 0 0"/>
   </joint>
 
   <link name="tool0"/>

@@ -1,20 +1,21 @@
 """The AdeptThree's URDF, made from the same parameters as the core's model (no ROS).
 
-Joint frames follow the D-H rows of the kinematics chapter (``config/arm.yaml``); the
-inertials and joint dynamics are the simulator's rigid body (``config/dynamics.yaml``):
-point masses at the elbow and at the end of link 2, the quill (link3) and the payload with
-the wrist inertia J4 about the joint-4 axis (link4) on that axis, and viscous friction as
-joint damping. ``python -m scara_ros.core.urdf`` prints it for the installed configuration
-(``urdf/adept_three.urdf`` is that output, which a test checks).
+Joint frames are the chain of :mod:`scara_ros.core.arm.frames` (the D-H rows of the
+kinematics chapter, ``config/arm.yaml``); the inertials and joint dynamics are the
+simulator's rigid body (``config/dynamics.yaml``): point masses at the elbow and at the end
+of link 2, the quill (link3) and the payload with the wrist inertia J4 about the joint-4 axis
+(link4) on that axis, and viscous friction as joint damping. ``python -m scara_ros.core.urdf``
+prints it for the installed configuration (``urdf/adept_three.urdf`` is that output, which a
+test checks).
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any
 
-from scara_ros.core.arm.model import JOINT_NAMES, ScaraModel, load_model
+from scara_ros.core.arm.frames import ChainJoint, robot_chain
+from scara_ros.core.arm.model import ScaraModel, load_model
 from scara_ros.core.params import config_path, load_params_file
 from scara_ros.core.physics.dynamics import read_dynamics_params
 
@@ -56,32 +57,27 @@ def robot_urdf(model: ScaraModel, values: Mapping[str, Any]) -> str:
             _inertial(params["payload_mass"], (0.0, 0.0, 0.0), params["wrist_inertia"]),
         ),
     ]
-    origins = [(0.0, 0.0, 0.0, 0.0), (l1, 0.0, d1, 0.0), (l2, 0.0, 0.0, math.pi), (0.0,) * 4]
-    names = ["base_link", "link1", "link2", "link3", "link4"]
-    joints = [
-        _joint(model, params, j, names[j], names[j + 1], origin[:3], origin[3])
-        for j, origin in enumerate(origins)
-    ]
+    *moving, tool = robot_chain(model)
+    joints = [_joint(model, params, joint) for joint in moving]
     tool = (
-        '  <joint name="tool0_joint" type="fixed">\n'
-        '    <parent link="link4"/>\n    <child link="tool0"/>\n'
-        f'    <origin xyz="0 0 {model.d4!r}" rpy="0 0 0"/>\n  </joint>\n\n  <link name="tool0"/>\n'
+        f'  <joint name="{tool.name}" type="{tool.kind}">\n'
+        f'    <parent link="{tool.parent}"/>\n    <child link="{tool.child}"/>\n'
+        f'    <origin xyz="{_vector(tool.xyz)}" rpy="0 0 0"/>\n  </joint>\n\n'
+        f'  <link name="{tool.child}"/>\n'
     )
     body = "\n".join(part for pair in zip(links, [*joints, tool], strict=True) for part in pair)
     return _HEADER + "\n" + body + "</robot>\n"
 
 
-def _joint(
-    model: ScaraModel, params: Mapping[str, Any], j: int, parent: str, child: str, xyz, roll
-) -> str:
-    kind = "prismatic" if j == 2 else "revolute"
+def _joint(model: ScaraModel, params: Mapping[str, Any], joint: ChainJoint) -> str:
+    j = joint.index
     comment = (
         "  <!-- alpha = pi of the second D-H row: the quill frame's z axis points down. -->\n"
     )
     return (
-        (comment if roll else "") + f'  <joint name="{JOINT_NAMES[j]}" type="{kind}">\n'
-        f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
-        f'    <origin xyz="{_vector(xyz)}" rpy="{roll!r} 0 0"/>\n'
+        (comment if joint.roll else "") + f'  <joint name="{joint.name}" type="{joint.kind}">\n'
+        f'    <parent link="{joint.parent}"/>\n    <child link="{joint.child}"/>\n'
+        f'    <origin xyz="{_vector(joint.xyz)}" rpy="{joint.roll!r} 0 0"/>\n'
         '    <axis xyz="0 0 1"/>\n'
         f'    <limit lower="{float(model.lower[j])!r}" upper="{float(model.upper[j])!r}"'
         f' effort="{params["effort_limit"][j]!r}" velocity="{float(model.max_velocity[j])!r}"/>\n'
