@@ -10,6 +10,11 @@
     publish_rate: 100.0
     # publish /clock (rosgraph_msgs/Clock) with the simulated time and stamp with it.
     publish_clock: false
+    # publish each link's transform on /tf with each joint state, and the fixed ones on the
+    # latched /tf_static, for machines without robot_state_publisher (which does this on a
+    # ROS install, from /robot_description and /joint_states: so false by default). Live: the
+    # two topics exist only while true.
+    publish_tf: false
     # simulated seconds per wall second; 1.0 is real time, 0 as fast as possible.
     real_time_factor: 1.0
     # rad, rad, m, rad; assumed home pose: arm stretched along x, quill at the top.

@@ -84,7 +84,8 @@ When a live set takes effect:
 
 - on the IK service and the Jacobian node: from the next request or message;
 - on the simulators, `integrator` and `control.*`: at a step boundary, the state carried
-  over; `publish_rate`, `real_time_factor` and `publish_clock`: from the next tick;
+  over; `publish_rate`, `real_time_factor`, `publish_clock` and `publish_tf`: from the next
+  tick;
 - `initial_positions`: at the next reset;
 - `motion.*` and `energy_tolerance`: for the next goal; a running velocity command brakes and
   follows the next one under the new limits;

@@ -11,13 +11,17 @@ import pytest
 from conftest import BIN, start_node
 from control_msgs.action import FollowJointTrajectory
 from diagnostic_msgs.msg import DiagnosticStatus
+from parameter_client import Parameters
 from rclpy.action import ActionClient
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from test_cli import printed_joints, scara
+from test_tf_publisher import MOVING, frames, latched_static, stamp_ns, values
+from tf2_msgs.msg import TFMessage
 
 from scara_interfaces.action import MoveJoints
 from scara_ros.client import spin_until_done
+from scara_ros.core.arm.frames import joint_transforms
 from scara_ros.core.params import config_path, load_params_file
 from scara_ros.dds import LATCHED
 
@@ -152,6 +156,30 @@ def test_fast_dds_sends_from_batch_scheduled_threads(fleet, arms):
     senders = [t for t in tasks.iterdir() if (t / "comm").read_text().startswith("dds.asyn")]
     assert senders
     assert {os.sched_getscheduler(int(t.name)) for t in senders} == {os.SCHED_BATCH}
+
+
+def test_publish_tf_sends_every_arm_in_one_message_its_frames_under_its_namespace(arms):
+    parameters = Parameters(arms.ros, "/scara_fleet_simulator")
+    received: list[TFMessage] = []
+    arms.ros.node.create_subscription(TFMessage, "/tf", received.append, 10)
+    assert parameters.set("publish_tf", True).successful
+    try:
+        assert arms.ros.spin_until(lambda: len(received) > 5, 5.0), "no /tf"
+        static = latched_static(arms.ros)
+    finally:
+        assert parameters.set("publish_tf", False).successful
+    assert frames(static) == [(f"{arm}/link4", f"{arm}/tool0") for arm in ARMS]
+    message = received[-1]
+    expected = [(f"{arm}/{j.parent}", f"{arm}/{j.child}") for arm in ARMS for j in MOVING]
+    assert frames(message) == expected
+    stamp = stamp_ns(message.transforms[0].header)
+    translations, quaternions = values(message)
+    for k, arm in enumerate(ARMS):
+        (state,) = [m for m in arms.states[arm] if stamp_ns(m.header) == stamp]
+        expected_translations, expected_quaternions = joint_transforms(MOVING, state.position)
+        rows = slice(k * len(MOVING), (k + 1) * len(MOVING))
+        np.testing.assert_allclose(translations[rows], expected_translations, atol=1e-12)
+        np.testing.assert_allclose(quaternions[rows], expected_quaternions, atol=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -10,6 +10,7 @@ from conftest import BIN, start_node
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+from tf2_msgs.msg import TFMessage
 
 from scara_interfaces.srv import Step
 from scara_ros.core.arm.model import JOINT_NAMES
@@ -132,6 +133,18 @@ def test_status_reports_time_and_real_time_factor_each_second(ros_client):
     assert float(values["target_real_time_factor"]) == 1.0
     assert float(values["simulated_time"]) > 0.0 and float(values["behind"]) < 0.5
     assert values["integrator"] == "rkam" and values["paused"] == "false"
+
+
+def test_publishes_no_tf_by_default(ros_client, states):
+    """robot_state_publisher does it on a ROS install: publish_tf is false unless asked."""
+    assert SETTINGS["publish_tf"] is False
+    received = []
+    ros_client.node.create_subscription(TFMessage, "/tf", received.append, 10)
+    ros_client.node.create_subscription(TFMessage, "/tf_static", received.append, LATCHED)
+    collect(ros_client, states, 0.5)
+    assert not received
+    assert ros_client.node.count_publishers("/tf") == 0
+    assert ros_client.node.count_publishers("/tf_static") == 0
 
 
 @pytest.mark.parametrize(

@@ -1,15 +1,19 @@
-"""The joint states published as bytes are the messages rclpy would have serialized."""
+"""The joint states and transforms published as bytes are the messages rclpy would have
+serialized."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
+from geometry_msgs.msg import TransformStamped
 from hypothesis import given
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 
 from scara_ros.core.names import JOINT_NAMES
-from scara_ros.ros.serialized import SerializedJointState
+from scara_ros.ros.serialized import SerializedJointState, SerializedTransforms
 
 pytestmark = pytest.mark.core
 
@@ -54,3 +58,29 @@ def test_the_same_sequences_again_give_the_new_stamp_and_their_values():
     assert (tuple(message.position), tuple(message.velocity), tuple(message.effort)) == held
     moved = deserialize_message(state.serialized(4, (0.0,) * 4, *held[1:]), JointState)
     assert list(moved.position) == [0.0] * 4
+
+
+FRAMES = [("base_link", "link1"), ("link1", "link2"), ("arm7/link2", "arm7/link3")]
+TRANSFORM_VALUES = st.lists(
+    st.lists(st.floats(allow_nan=False), min_size=7, max_size=7), min_size=3, max_size=3
+)
+
+
+@given(STAMPS, TRANSFORM_VALUES)
+def test_serialized_transforms_read_back_as_the_message(stamp_ns, values):
+    transforms = SerializedTransforms(FRAMES)
+    transforms.serialized(7, np.ones((3, 3)), np.ones((3, 4)))  # the buffer is reused
+    table = np.array(values)
+    data = transforms.serialized(stamp_ns, table[:, :3], table[:, 3:])
+    expected = TFMessage()
+    for (parent, child), row in zip(FRAMES, values, strict=True):
+        transform = TransformStamped(child_frame_id=child)
+        transform.header.frame_id = parent
+        transform.header.stamp.sec, transform.header.stamp.nanosec = divmod(
+            stamp_ns, 1_000_000_000
+        )
+        translation, rotation = transform.transform.translation, transform.transform.rotation
+        translation.x, translation.y, translation.z = row[:3]
+        rotation.x, rotation.y, rotation.z, rotation.w = row[3:]
+        expected.transforms.append(transform)
+    assert data == serialize_message(expected)

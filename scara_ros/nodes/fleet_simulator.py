@@ -8,8 +8,10 @@ arm starts, and resets, at ``initial_positions_of.<its namespace, dots for slash
 is set, else at ``initial_positions``; both are read-only here. The other parameters are the
 single simulator's, for every arm at once and live where they are live there, except
 ``publish_clock``: the arms' simulated times part after one is reset, so the fleet stamps
-with the node's clock. One physics thread serves every arm's commands and steps all arms
-together (:class:`scara_ros.core.physics.fleet_simulation.FleetSimulation`).
+with the node's clock. With ``publish_tf`` every arm's transforms go in one ``/tf`` message,
+its frames prefixed by its namespace (``cell1/arm1/base_link``). One physics thread serves
+every arm's commands and steps all arms together
+(:class:`scara_ros.core.physics.fleet_simulation.FleetSimulation`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import threading
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from scara_ros.core.arm.frames import robot_chain
 from scara_ros.core.arm.model import joint_errors
 from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot
 from scara_ros.core.owner.fleet_controller import FleetController
@@ -41,6 +44,7 @@ from scara_ros.ros.params import apply_live, declare, run, undeclared
 from scara_ros.ros.schema import FLEET_PARAMS, PER_ARM_PREFIX, initial_spec
 from scara_ros.ros.simulator_settings import GIL_SWITCH_INTERVAL, LiveSettings, dynamics
 from scara_ros.ros.stop import STOP_TIMEOUT_SEC, spin
+from scara_ros.ros.tf_publisher import TfPublisher, frame_prefix
 
 PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # rmw_fastrtps_cpp's, read at rclpy.init
 ARMS_PER_EXECUTOR = 10  # see serve()
@@ -81,6 +85,8 @@ class FleetSimulatorNode(Node):
             ArmInterface(node, arm, urdf, lambda: self.live.controller, self._offset(arm))
             for node, arm in zip(self.arm_nodes, self.fleet.arms, strict=True)
         ]
+        prefixes = [frame_prefix(node.get_namespace()) for node in self.arm_nodes]
+        self.tf = TfPublisher(self, robot_chain(live.limits.model), prefixes)  # physics thread's
         apply_live(self, FLEET_PARAMS, values, self.reconfigure)
         self.meter = RealTimeMeter(0.0)
         self.loop_time = 0.0  # simulated s the loop has stepped (an arm's reset keeps it)
@@ -145,13 +151,15 @@ class FleetSimulatorNode(Node):
             pacer.next(live.period(paused))
 
     def publish(self, snapshots: list[ArmSnapshot], live: LiveSettings, deadline: float) -> None:
-        """Every arm's state, stamped alike, and its status when due."""
+        """Every arm's state and transforms, stamped alike, and its status when due."""
         stamp_ns = clock_now_ns(self)
         status_due = self.meter.update(self.loop_time, deadline)
         for interface, snapshot in zip(self.interfaces, snapshots, strict=True):
             interface.publish_state(snapshot, stamp_ns)
             if status_due or interface.status_due(snapshot):
                 interface.publish_status(snapshot, self.meter, live.target_factor)
+        self.tf.switch(live.publish_tf, stamp_ns)
+        self.tf.publish([snapshot.position for snapshot in snapshots], stamp_ns)
 
     def stop_physics(self) -> None:
         self.stop.set()

@@ -3,8 +3,10 @@
 Entry point ``scara_joint_simulator``. A physics thread steps the arm at ``dt`` with the
 integrator named by ``integrator`` and publishes ``joint_states`` at ``publish_rate``, paced
 by ``real_time_factor`` (0: as fast as possible); with ``publish_clock`` it also publishes
-the simulated time on ``/clock`` (which exists only then) and stamps with it. Geometry,
-dynamics and ``dt`` are read-only; every other parameter applies live, at a step boundary.
+the simulated time on ``/clock`` (which exists only then) and stamps with it; with
+``publish_tf``, each link's transform on ``/tf`` and ``/tf_static`` (which exist only then;
+:mod:`scara_ros.ros.tf_publisher`). Geometry, dynamics and ``dt`` are read-only; every other
+parameter applies live, at a step boundary.
 Services ``scara/reset``, ``scara/pause`` and ``scara/step`` (steps while paused);
 ``scara/simulator_status`` reports, about once a second, the simulated time, the achieved
 real-time factor and how far behind the loop runs (behind schedule it catches up for at most
@@ -22,6 +24,7 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
 
+from scara_ros.core.arm.frames import robot_chain
 from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot
 from scara_ros.core.owner.pacing import Pacer, RealTimeMeter
 from scara_ros.core.params import ConfigError
@@ -38,6 +41,7 @@ from scara_ros.ros.executor import PoolExecutor
 from scara_ros.ros.params import apply_live, declare, run
 from scara_ros.ros.schema import SIMULATOR_PARAMS
 from scara_ros.ros.simulator_settings import GIL_SWITCH_INTERVAL, LiveSettings, dynamics
+from scara_ros.ros.tf_publisher import TfPublisher, frame_prefix
 
 
 class JointSimulatorNode(Node):
@@ -61,6 +65,10 @@ class JointSimulatorNode(Node):
             robot_urdf(live.limits.model, values),
             lambda: self.live.controller,
             self.clock_offset,
+        )
+        # made, switched and published by the physics thread, after publish_tf
+        self.tf = TfPublisher(
+            self, robot_chain(live.limits.model), [frame_prefix(self.get_namespace())]
         )
         apply_live(self, SIMULATOR_PARAMS, values, self.reconfigure)
         self.interface.publish_status(self.arm.snapshot, self.meter, live.target_factor)
@@ -91,15 +99,19 @@ class JointSimulatorNode(Node):
             pacer.next(live.period(snapshot.paused))
 
     def publish(self, snapshot: ArmSnapshot, live: LiveSettings, deadline: float) -> None:
-        """The arm's state (on /clock's time while publish_clock), and its status when due."""
+        """The arm's state and transforms (on /clock's time while publish_clock), and its
+        status when due."""
         if live.publish_clock != (self.clock_pub is not None):
             self.clock_pub = _toggled(self, self.clock_pub)
         if self.clock_pub is None:
-            self.interface.publish_state(snapshot, clock_now_ns(self))
+            stamp_ns = clock_now_ns(self)
         else:
-            self.interface.publish_state(snapshot, round(snapshot.time * 1e9))
+            stamp_ns = round(snapshot.time * 1e9)
             self.clock_pub.publish(Clock(clock=stamp(snapshot.time)))
         interface = self.interface
+        interface.publish_state(snapshot, stamp_ns)
+        self.tf.switch(live.publish_tf, stamp_ns)
+        self.tf.publish([snapshot.position], stamp_ns)
         if self.meter.update(snapshot.time, deadline) or interface.status_due(snapshot):
             interface.publish_status(snapshot, self.meter, live.target_factor)
 

@@ -26,6 +26,12 @@ PUBLISH_PARAMS = (
         "publish_clock", "publish /clock with the simulated time and stamp with it", kind=bool
     ),
     ParamSpec(
+        "publish_tf",
+        "publish each link's transform on /tf with each joint state and the fixed ones on"
+        " /tf_static, as robot_state_publisher does (frames prefixed by the arm's namespace)",
+        kind=bool,
+    ),
+    ParamSpec(
         "real_time_factor",
         "simulated seconds per wall second; 0: as fast as possible",
         minimum=0.0,

@@ -36,6 +36,7 @@ class LiveSettings:
     steps_per_tick: int  # physics steps per joint_states message
     wall_period: float  # wall s between messages; 0: as fast as possible
     publish_clock: bool
+    publish_tf: bool
     target_factor: float  # the real-time factor asked for (0: as fast as possible)
 
     @classmethod
@@ -52,6 +53,7 @@ class LiveSettings:
             ControllerSettings.from_params(values),
             *_pacing(values, settings.dt),
             values["publish_clock"],
+            values["publish_tf"],
             values["real_time_factor"],
         )
 
