@@ -7,8 +7,10 @@ same bytes). A publisher takes serialized bytes as well, and an arm's joint name
 change, so all its states have one layout: the stamp and the 12 floats are packed into a
 template at offsets found by serializing a message of marker values with rclpy's own
 serializer (no CDR layout written here). Subscribers receive the same ``JointState``. The
-transforms of fixed frames (/tf) have one layout too: building the ``TFMessage`` of an arm's
-four transforms took 0.7 ms, its bytes 0.1 ms (measured 2026-12-20 on this workplace's VM).
+transforms between fixed frames (/tf) have one layout too: their bytes, transforms included,
+took a quarter of the time of building and serializing the ``TFMessage`` for one arm (0.24
+against 0.94 ms) and 1/120 for 100 arms (0.56 against 66 ms; one run on this workplace's
+2-core VM under load, 2026-12-20).
 """
 
 from __future__ import annotations

@@ -76,23 +76,18 @@ def joint_transforms(joints: tuple[ChainJoint, ...], q: Any) -> tuple[np.ndarray
     along z moves the child by Rx(r) (0, 0, d) = (0, -sin(r) d, cos(r) d).
     """
     q = np.asarray(q, dtype=float)
-    parts = [_joint_transform(joint, q) for joint in joints]
-    return np.stack([t for t, _ in parts], axis=-2), np.stack([r for _, r in parts], axis=-2)
-
-
-def _joint_transform(joint: ChainJoint, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Translation (..., 3) and quaternion (..., 4) of one joint: see joint_transforms."""
-    position = q[..., joint.index] if joint.index is not None else np.zeros(q.shape[:-1])
-    turn = position if joint.kind == REVOLUTE else np.zeros_like(position)
-    slide = position if joint.kind == PRISMATIC else np.zeros_like(position)
+    index = [0 if joint.index is None else joint.index for joint in joints]
+    position = q[..., index]  # (..., J); the masks below zero a fixed joint's
+    turn = np.where([joint.kind == REVOLUTE for joint in joints], position, 0.0)
+    slide = np.where([joint.kind == PRISMATIC for joint in joints], position, 0.0)
+    roll = np.array([joint.roll for joint in joints])
     cos_t, sin_t = np.cos(0.5 * turn), np.sin(0.5 * turn)
-    half_cos, half_sin = math.cos(0.5 * joint.roll), math.sin(0.5 * joint.roll)
-    translation = np.empty((*position.shape, 3))
-    translation[...] = joint.xyz
-    translation[..., 1] -= math.sin(joint.roll) * slide
-    translation[..., 2] += math.cos(joint.roll) * slide
+    cos_r, sin_r = np.cos(0.5 * roll), np.sin(0.5 * roll)
+    translation = np.array([joint.xyz for joint in joints]) + np.stack(
+        [np.zeros_like(slide), 0.0 - np.sin(roll) * slide, np.cos(roll) * slide], axis=-1
+    )
     quaternion = np.stack(
-        [half_sin * cos_t, -half_sin * sin_t, half_cos * sin_t, half_cos * cos_t], axis=-1
+        [sin_r * cos_t, 0.0 - sin_r * sin_t, cos_r * sin_t, cos_r * cos_t], axis=-1
     )
     return translation, quaternion
 
