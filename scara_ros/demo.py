@@ -6,7 +6,9 @@ service solves the target, the Jacobian service rates it (manipulability), and t
 there by ``move_joints`` (simultaneous or sequential), ``move_to_pose``, or a straight
 Cartesian line of velocity commands (``cartesian_velocity_cmd`` -> ``joint_velocity_cmd``).
 Prints a summary table, writes a PNG figure and an MCAP recording of every topic into
-``--out``, and stops the children before it exits (status 1 if a step failed).
+``--out``, and stops the children before it exits (status 1 if a step failed). The simulator
+runs with ``publish_tf``, so the recording also holds ``/tf``, ``/tf_static`` and
+``/robot_description``: Foxglove's 3D panel draws the arm moving.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 import rclpy
@@ -32,13 +34,16 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveIK
 from scara_ros.client import call_service, spin_for, spin_until_done
 from scara_ros.dds import LATCHED, isolate_dds
-from scara_ros.processes import start_nodes, stop_nodes
+from scara_ros.processes import NODES, start_nodes, stop_nodes
 from scara_ros.recording import McapRecorder
+from scara_ros.ros.tf_publisher import TF_STATIC_QOS
 
 STARTUP_TIMEOUT_SEC = 20.0
 CALL_TIMEOUT_SEC = 5.0
@@ -60,7 +65,13 @@ RECORDED_TOPICS = {
     "/scara/joint_velocity_cmd": (JointState, 100),
     "/scara/simulator_status": (DiagnosticStatus, LATCHED),
     "/rosout": (Log, ROSOUT),
+    # the arm in Foxglove's 3D panel: the URDF, and its links' transforms (publish_tf)
+    "/robot_description": (String, LATCHED),
+    "/tf": (TFMessage, 100),
+    "/tf_static": (TFMessage, TF_STATIC_QOS),
 }
+SIMULATOR = "scara_joint_simulator"
+SIMULATOR_ARGS = ("--ros-args", "-p", "publish_tf:=true")  # no robot_state_publisher here
 
 
 @dataclass(frozen=True)
@@ -444,6 +455,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
+def start_children(log: TextIO) -> dict[str, subprocess.Popen]:
+    """The nodes of NODES, output to ``log``; the simulator with SIMULATOR_ARGS."""
+    out = {"stdout": log, "stderr": subprocess.STDOUT}
+    processes = {}
+    for name in NODES:
+        args = SIMULATOR_ARGS if name == SIMULATOR else ()
+        processes |= start_nodes(args, (name,), **out)
+    return processes
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the demo; return 0 when every step succeeded."""
     args = parse_args(argv)
@@ -451,7 +472,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
     with (args.out / "nodes.log").open("w") as log:
-        processes = start_nodes(stdout=log, stderr=subprocess.STDOUT)
+        processes = start_children(log)
         print("started " + ", ".join(f"{name} (pid {p.pid})" for name, p in processes.items()))
         rclpy.init()
         try:

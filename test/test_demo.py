@@ -1,4 +1,5 @@
-"""`make demo --short` end to end: exit status, summary, figure, MCAP recording, no leftovers."""
+"""`make demo --short` end to end: exit status, summary, figure, MCAP recording (the arm in 3D
+too), no leftovers."""
 
 from __future__ import annotations
 
@@ -6,14 +7,25 @@ import re
 import struct
 import subprocess
 import sys
+from functools import reduce
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
+from scara_ros.core.arm.frames import (
+    joint_transforms,
+    moving_joints,
+    robot_chain,
+    transform_matrix,
+)
+from scara_ros.core.arm.kinematics import forward_transform
+from scara_ros.core.arm.model import load_model
+from scara_ros.core.urdf import installed_urdf
 from scara_ros.demo import cycle
 from scara_ros.processes import NODES
 from scara_ros.recording import message_definition
@@ -22,6 +34,7 @@ pytestmark = pytest.mark.ros
 
 DEMO_TIMEOUT_SEC = 60.0
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+MODEL = load_model()
 
 
 @pytest.fixture(scope="module")
@@ -82,6 +95,71 @@ def test_recording_holds_decodable_joint_states(demo):
     by_rclpy = deserialize_message(message.data, JointState)
     assert list(by_rclpy.name) == list(by_schema.name) == ["joint1", "joint2", "joint3", "joint4"]
     assert list(by_rclpy.position) == pytest.approx(list(by_schema.position))
+
+
+def decoded(out: Path, topic: str) -> list:
+    """The messages of ``topic`` in the demo's recording, decoded by their schemas."""
+    with (out / "demo.mcap").open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        return [message for *_, message in reader.iter_decoded_messages(topics=[topic])]
+
+
+def test_recording_has_what_foxgloves_3d_panel_draws_the_arm_from(demo):
+    _, out = demo
+    with (out / "demo.mcap").open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    channels = {c.topic: c for c in summary.channels.values()}
+    expected = {
+        "/tf": "tf2_msgs/msg/TFMessage",
+        "/tf_static": "tf2_msgs/msg/TFMessage",
+        "/robot_description": "std_msgs/msg/String",
+    }
+    for topic, type_name in expected.items():
+        schema = summary.schemas[channels[topic].schema_id]
+        assert (schema.name, schema.encoding) == (type_name, "ros2msg"), topic
+        assert schema.data.decode() == message_definition(type_name), topic
+        assert channels[topic].message_encoding == "cdr"
+    counts = summary.statistics.channel_message_counts
+    assert counts[channels["/tf_static"].id] == counts[channels["/robot_description"].id] == 1
+    assert decoded(out, "/robot_description")[0].data == installed_urdf()
+
+
+def test_recorded_tf_is_each_joint_states_links_and_with_tf_static_the_tool_pose(demo):
+    _, out = demo
+    (static,) = decoded(out, "/tf_static")
+    assert [(t.header.frame_id, t.child_frame_id) for t in static.transforms] == [
+        ("link4", "tool0")
+    ]
+    states = {stamp_ns(m.header): m.position for m in decoded(out, "/joint_states")}
+    transforms = decoded(out, "/tf")
+    assert len(transforms) >= len(states) - 20  # one per joint state, from the first ones on
+    moving = moving_joints(robot_chain(MODEL))
+    tool_offset = transform_matrix(*transform_values(static))[0]
+    for message in transforms:
+        q = states[stamp_ns(message.transforms[0].header)]
+        frames = [(t.header.frame_id, t.child_frame_id) for t in message.transforms]
+        assert frames == [(j.parent, j.child) for j in moving]
+        translations, quaternions = transform_values(message)
+        expected_translations, expected_quaternions = joint_transforms(moving, q)
+        np.testing.assert_allclose(translations, expected_translations, atol=1e-12)
+        np.testing.assert_allclose(quaternions, expected_quaternions, atol=1e-12)
+    last = transforms[-1]
+    links = transform_matrix(*transform_values(last))
+    tool = reduce(np.matmul, [*links, tool_offset])
+    q = states[stamp_ns(last.transforms[0].header)]
+    np.testing.assert_allclose(tool, forward_transform(MODEL, q), atol=1e-12)
+
+
+def stamp_ns(header) -> int:
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def transform_values(message) -> tuple[np.ndarray, np.ndarray]:
+    """Translations (F, 3) and quaternions (F, 4) of a decoded TFMessage's transforms."""
+    rows = [t.transform for t in message.transforms]
+    translations = [[r.translation.x, r.translation.y, r.translation.z] for r in rows]
+    quaternions = [[r.rotation.x, r.rotation.y, r.rotation.z, r.rotation.w] for r in rows]
+    return np.array(translations), np.array(quaternions)
 
 
 def test_no_demo_child_is_left(demo):
