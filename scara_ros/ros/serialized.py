@@ -8,9 +8,9 @@ change, so all its states have one layout: the stamp and the 12 floats are packe
 template at offsets found by serializing a message of marker values with rclpy's own
 serializer (no CDR layout written here). Subscribers receive the same ``JointState``. The
 transforms between fixed frames (/tf) have one layout too: their bytes, transforms included,
-took a quarter of the time of building and serializing the ``TFMessage`` for one arm (0.24
-against 0.94 ms) and 1/120 for 100 arms (0.56 against 66 ms; one run on this workplace's
-2-core VM under load, 2026-12-20).
+take 0.37 of the time of building and serializing the ``TFMessage`` for one arm (29 against
+78 us) and 0.013 for 100 arms (68 us against 5.3 ms: ``benchmarks/bench_tf.py``,
+docs/benchmarks.md).
 """
 
 from __future__ import annotations
