@@ -161,21 +161,30 @@ def test_fast_dds_sends_from_batch_scheduled_threads(fleet, arms):
 def test_publish_tf_sends_every_arm_in_one_message_its_frames_under_its_namespace(arms):
     parameters = Parameters(arms.ros, "/scara_fleet_simulator")
     received: list[TFMessage] = []
-    arms.ros.node.create_subscription(TFMessage, "/tf", received.append, 10)
+    arms.ros.node.create_subscription(TFMessage, "/tf", received.append, 100)
+
+    def stamped_alike() -> list[tuple[TFMessage, list[JointState]]]:
+        """Each /tf message with every arm's joint state of its stamp."""
+        states = [{stamp_ns(m.header): m for m in arms.states[arm]} for arm in ARMS]
+        found = []
+        for message in received:
+            stamp = stamp_ns(message.transforms[0].header)
+            if all(stamp in by_stamp for by_stamp in states):
+                found.append((message, [by_stamp[stamp] for by_stamp in states]))
+        return found
+
     assert parameters.set("publish_tf", True).successful
     try:
-        assert arms.ros.spin_until(lambda: len(received) > 5, 5.0), "no /tf"
+        assert arms.ros.spin_until(stamped_alike, 10.0), "no /tf stamped as the joint states"
         static = latched_static(arms.ros)
     finally:
         assert parameters.set("publish_tf", False).successful
     assert frames(static) == [(f"{arm}/link4", f"{arm}/tool0") for arm in ARMS]
-    message = received[-1]
+    message, states = stamped_alike()[-1]
     expected = [(f"{arm}/{j.parent}", f"{arm}/{j.child}") for arm in ARMS for j in MOVING]
     assert frames(message) == expected
-    stamp = stamp_ns(message.transforms[0].header)
     translations, quaternions = values(message)
-    for k, arm in enumerate(ARMS):
-        (state,) = [m for m in arms.states[arm] if stamp_ns(m.header) == stamp]
+    for k, state in enumerate(states):
         expected_translations, expected_quaternions = joint_transforms(MOVING, state.position)
         rows = slice(k * len(MOVING), (k + 1) * len(MOVING))
         np.testing.assert_allclose(translations[rows], expected_translations, atol=1e-12)

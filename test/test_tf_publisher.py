@@ -70,6 +70,13 @@ def latched_static(ros_client) -> TFMessage:
         ros_client.node.destroy_subscription(subscription)
 
 
+def matched(messages: list[TFMessage], states: list) -> list[tuple[TFMessage, object]]:
+    """(message, joint state) of each /tf message that has a joint state of its stamp."""
+    by_stamp = {stamp_ns(state.header): state for state in states}
+    pairs = [(m, by_stamp.get(stamp_ns(m.transforms[0].header))) for m in messages]
+    return [(message, state) for message, state in pairs if state is not None]
+
+
 def test_tf_carries_the_moving_joints_at_the_joint_state_of_its_stamp(ros_client):
     arm = Arm(ros_client)
     received: list[TFMessage] = []
@@ -77,12 +84,11 @@ def test_tf_carries_the_moving_joints_at_the_joint_state_of_its_stamp(ros_client
     handle = arm.send(arm.move_joints, MoveJoints.Goal(positions=[0.6, -0.8, 0.15, 1.2]))
     assert handle.accepted
     assert arm.result(handle).success
-    states = {stamp_ns(m.header): np.array(m.position) for m in arm.states}
-    matched = [m for m in received if stamp_ns(m.transforms[0].header) in states]
-    assert len(matched) > 50, f"{len(matched)} of {len(received)} /tf stamps are joint states'"
-    seen = np.array([states[stamp_ns(m.transforms[0].header)] for m in matched])
+    pairs = matched(received, arm.states)
+    assert len(pairs) > 50, f"{len(pairs)} of {len(received)} /tf stamps are joint states'"
+    seen = np.array([state.position for _, state in pairs])
     assert np.ptp(seen, axis=0).min() > 0.1, "every joint moved while /tf was published"
-    for message, q in zip(matched, seen, strict=True):
+    for (message, _), q in zip(pairs, seen, strict=True):
         assert frames(message) == [(j.parent, j.child) for j in MOVING]
         assert len({stamp_ns(t.header) for t in message.transforms}) == 1
         translations, quaternions = values(message)
@@ -99,15 +105,13 @@ def test_tf_static_is_latched_and_with_tf_gives_the_tool_at_the_forward_kinemati
     np.testing.assert_allclose(quaternions, [[0.0, 0.0, 0.0, 1.0]], atol=1e-15)
     arm = Arm(ros_client)
     received: list[TFMessage] = []
-    ros_client.node.create_subscription(TFMessage, "/tf", received.append, 10)
-    assert ros_client.spin_until(lambda: received and len(arm.states) > 5, 10.0)
-    states = {stamp_ns(m.header): m.position for m in arm.states}
-    message = next(m for m in reversed(received) if stamp_ns(m.transforms[0].header) in states)
+    ros_client.node.create_subscription(TFMessage, "/tf", received.append, 100)
+    assert ros_client.spin_until(lambda: matched(received, arm.states), 10.0)
+    message, state = matched(received, arm.states)[-1]
     tool = np.eye(4)
     for transform in [*transform_matrix(*values(message)), *transform_matrix(*values(static))]:
         tool = tool @ transform
-    q = states[stamp_ns(message.transforms[0].header)]
-    np.testing.assert_allclose(tool, forward_transform(MODEL, q), atol=1e-12)
+    np.testing.assert_allclose(tool, forward_transform(MODEL, state.position), atol=1e-12)
 
 
 def test_switched_off_both_topics_go_and_switched_on_they_come_back(ros_client, parameters):
