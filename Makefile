@@ -14,7 +14,7 @@ CONTROL_MSGS_SOURCES := $(wildcard $(CONTROL_MSGS)/CMakeLists.txt $(CONTROL_MSGS
 	$(CONTROL_MSGS)/*/*.msg $(CONTROL_MSGS)/*/*.srv $(CONTROL_MSGS)/*/*.action \
 	scara_interfaces/cmake/*.cmake)
 
-.PHONY: setup test test-core lint browser demo docs bench clean
+.PHONY: setup test test-core lint browser nftables demo docs bench clean
 setup: $(VENV)/.scara_ros
 
 $(VENV)/.requirements: requirements.txt requirements-dev.txt
@@ -59,18 +59,25 @@ CORE := -m "core and not slow"
 
 # everything, then the core again on numpy's baseline SIMD kernels (test/cpu_features.py): a
 # test that needs one kernel's rounding fails wherever numpy has a second kernel
-test: setup lint browser
+test: setup lint browser nftables
 	$(BIN)/python -m pytest
 	$(BIN)/python test/cpu_features.py $(CORE) -q -p no:cacheprovider
 
 test-core: setup
 	$(BIN)/python -m pytest $(CORE)
 
-# Debian's Chromium for the panel's browser tests, where apt can install it (else they skip)
+# Debian packages some tests need, where apt can install them (else those tests skip)
+apt_get = command -v $(1) > /dev/null || apt-get install -y -qq $(2) > /dev/null 2>&1 \
+		|| (apt-get update -qq && apt-get install -y -qq $(2) > /dev/null 2>&1) \
+		|| echo "$(2) could not be installed: $(3) will be skipped"
+
+# Chromium for the panel's browser tests
 browser:
-	@command -v chromium > /dev/null || apt-get install -y -qq chromium > /dev/null 2>&1 \
-		|| (apt-get update -qq && apt-get install -y -qq chromium > /dev/null 2>&1) \
-		|| echo "no Chromium could be installed: the panel's browser tests will be skipped"
+	@$(call apt_get,chromium,chromium,the panel's browser tests)
+
+# nftables drops packets between the network-namespace hosts of the network tests
+nftables:
+	@$(call apt_get,nft,nftables,the lossy-link tests)
 
 demo: setup
 	$(BIN)/python -m scara_ros.demo

@@ -1,44 +1,29 @@
-"""Two hosts made of network namespaces joined by a veth pair: DDS across a real link.
+"""Two hosts made of network namespaces (test/netns.py): DDS across a perfect link.
 
-Host A runs the IK service and the simulator, host B the Jacobian node and the clients. Each
-host has its own network stack, hostname and /dev/shm, so Fast DDS cannot take its
-shared-memory shortcut: everything crosses the link, which carries only this test's traffic
-and leads nowhere else. Creating namespaces needs root; elsewhere the module is skipped.
+Host A runs the IK service and the simulator, host B the Jacobian node and the clients.
+Creating namespaces needs root; elsewhere the module is skipped.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import subprocess
 import sys
 from collections.abc import Iterator
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import NodeProcess
+from netns import NEEDS_ROOT, Host, network
 
 from scara_ros.core.arm.kinematics import forward
 from scara_ros.core.arm.model import load_model
 
-pytestmark = [
-    pytest.mark.ros,
-    pytest.mark.skipif(
-        os.geteuid() != 0 or shutil.which("ip") is None or shutil.which("unshare") is None,
-        reason="network namespaces need root, iproute2 and util-linux",
-    ),
-]
+pytestmark = [pytest.mark.ros, NEEDS_ROOT]
 
 MODEL = load_model()
-DOMAIN = int(os.environ["ROS_DOMAIN_ID"])  # unique per run: names the namespaces and subnet
 DISCOVERY = "20"  # s: --timeout of the clients while discovery crosses the link
 TARGET = [0.6, 1.1, 0.12, -0.4]  # rad, rad, m, rad
-# Run a command as on a host of its own: the host's /dev/shm (shared by its processes, as on
-# a machine) and its hostname, in private mounts. Arguments: hostname, shm folder, command.
-AS_HOST = 'mount --bind "$1" /dev/shm && hostname "$0" && shift && exec "$@"'
 EE_POSE_PROBE = """
 import json, rclpy
 from geometry_msgs.msg import PoseStamped
@@ -53,80 +38,10 @@ print(json.dumps([p.x, p.y, p.z]))
 """
 
 
-@dataclass(frozen=True)
-class Host:
-    """One network namespace with a veth end at ``address`` and a /dev/shm of its own."""
-
-    netns: str
-    device: str
-    address: str
-    shm: Path
-
-    @property
-    def prefix(self) -> list[str]:
-        """The command that runs the arguments after it on this host."""
-        isolate = ["unshare", "--mount", "--uts", "--propagation", "private"]
-        as_host = ["sh", "-c", AS_HOST, self.netns, str(self.shm)]
-        return ["ip", "netns", "exec", self.netns, *isolate, *as_host]
-
-    def env(self) -> dict[str, str]:
-        """This run's environment with discovery over the subnet, as between machines."""
-        return {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}
-
-    def run(self, *argv: str) -> subprocess.CompletedProcess:
-        """Run ``argv`` on this host to completion; its exit code and output."""
-        command = [*self.prefix, *argv]
-        return subprocess.run(command, capture_output=True, text=True, env=self.env(), timeout=90)
-
-    def start(self, entry_point: str, *args: str) -> NodeProcess:
-        return NodeProcess(entry_point, *args, env=self.env(), prefix=self.prefix)
-
-    def packets_received(self) -> int:
-        statistics = f"/sys/class/net/{self.device}/statistics/rx_packets"
-        return int(ip("netns", "exec", self.netns, "cat", statistics).stdout)
-
-
-def ip(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(["ip", *args], capture_output=True, text=True, check=True)
-
-
-def remove_netns(name: str) -> None:
-    subprocess.run(["ip", "netns", "delete", name], capture_output=True)
-
-
 @pytest.fixture(scope="module")
-def hosts(tmp_path_factory) -> Iterator[tuple[Host, Host]]:
-    subnet = f"10.231.{DOMAIN}"
-    a, b = (
-        Host(f"scara{DOMAIN}{h}", f"veth{h}", f"{subnet}.{n}", tmp_path_factory.mktemp(f"shm{h}"))
-        for h, n in (("a", 1), ("b", 2))
-    )
-    for host in (a, b):
-        remove_netns(host.netns)  # left over by a run that was killed
-        ip("netns", "add", host.netns)
-    try:
-        ip(
-            "link",
-            "add",
-            a.device,
-            "netns",
-            a.netns,
-            "type",
-            "veth",
-            "peer",
-            b.device,
-            "netns",
-            b.netns,
-        )
-        for host in (a, b):
-            ip("-n", host.netns, "addr", "add", f"{host.address}/24", "dev", host.device)
-            for device in ("lo", host.device):
-                ip("-n", host.netns, "link", "set", device, "up")
-            ip("-n", host.netns, "route", "add", "224.0.0.0/4", "dev", host.device)  # discovery
-        yield a, b
-    finally:
-        for host in (a, b):
-            remove_netns(host.netns)
+def hosts(tmp_path_factory) -> Iterator[list[Host]]:
+    with network("h", 2, tmp_path_factory.mktemp("hosts")) as both:
+        yield both
 
 
 @pytest.fixture(scope="module")
