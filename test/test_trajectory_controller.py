@@ -233,7 +233,9 @@ def test_a_new_goal_replaces_the_running_one_smoothly(jtc):
     jtc.arm.wait(1.0)
     jtc.states.clear()
     times2, p2, v2, a2 = moveit_like(start=np.array(jtc.arm.positions()[-1]), target=START)
-    second = jtc.send(trajectory(times2, p2, v2, a2))
+    # its first point 0.5 s ahead: JTC joins the reference to it by a quintic over that time
+    # (a first point 20 ms ahead, at rest, would ask the moving arm to stop within 20 ms)
+    second = jtc.send(trajectory(times2 + 0.5, p2, v2, a2))
     outcome = jtc.outcome(first)
     assert outcome.status == STATUS_ABORTED and "preempted" in outcome.result.error_string
     assert jtc.outcome(second).result.error_code == Result.SUCCESSFUL
