@@ -29,6 +29,7 @@ from scara_ros.dds import use_scara_profile
 from scara_ros.exit_codes import FAILED, INTERRUPTED, NO_NODE, OK
 from scara_ros.processes import NODES, PANEL, start_nodes, stop_nodes
 from scara_ros.ros.params import RCLError
+from scara_ros.ros.stop import destroy
 
 if TYPE_CHECKING:  # actions and numpy are imported where used: `scara ik` starts faster
     from rclpy.action import ActionClient
@@ -72,7 +73,7 @@ class Ros:
 
     def close(self) -> None:
         self.executor.shutdown()
-        self.node.destroy_node()
+        destroy(self.node)
         self.context.try_shutdown()
 
     def call(self, srv_type: Any, name: str, request: Any) -> Any:

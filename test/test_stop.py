@@ -4,6 +4,7 @@ but what stopped (no stack of a stalled teardown: stop.bounded_teardown)."""
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import sys
@@ -25,6 +26,7 @@ STOP_LIMIT_SEC = 3.0
 SIGNALS = [signal.SIGINT, signal.SIGTERM]
 FORBIDDEN = ("Traceback", "nanobind", "leaked", "[ERROR]", "(most recent call first)")
 ARMS = ["cell1/arm1", "cell1/arm2", "cell2/arm1"]
+BIND_SHM = 'mount --bind "$0" /dev/shm && exec "$@"'  # runs "$@" with the folder $0 as /dev/shm
 FAR = [2.0, -2.0, 0.3, 4.0]  # from the initial positions: seconds of motion at low scaling
 
 
@@ -90,6 +92,21 @@ def test_an_idle_node_stops_cleanly(entry_point, signum):
     node = NodeProcess(entry_point, *args)
     node.wait_for(marker)
     assert f"stopped by {signum.name}" in stop(node, signum)
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="a private /dev/shm needs root (mount)")
+def test_a_stopped_node_and_the_command_leave_no_shared_memory(tmp_path):
+    """Fast DDS's shared-memory files go with their participant: left behind, they fill
+    /dev/shm run after run (a node's action servers kept its participant alive)."""
+    own_shm = ["unshare", "--mount", "--propagation", "private", "sh", "-c", BIND_SHM, tmp_path]
+    for entry_point, (args, marker) in IDLE.items():
+        node = NodeProcess(entry_point, *args, prefix=own_shm)
+        node.wait_for(marker)
+        if entry_point == "scara_joint_simulator":  # the command's action client too
+            move = [sys.executable, "-m", "scara_ros.cli", "move", "--joints", "0.1", "0.6"]
+            subprocess.run([*own_shm, *move, "0", "0"], check=True, capture_output=True)
+        stop(node, signal.SIGINT)
+        assert not [f.name for f in tmp_path.iterdir() if "fastrtps" in f.name], entry_point
 
 
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: s.name)

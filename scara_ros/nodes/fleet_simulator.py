@@ -40,7 +40,7 @@ from scara_ros.ros.executor import PoolExecutor
 from scara_ros.ros.params import apply_live, declare, run, undeclared
 from scara_ros.ros.schema import FLEET_PARAMS, PER_ARM_PREFIX, initial_spec
 from scara_ros.ros.simulator_settings import GIL_SWITCH_INTERVAL, LiveSettings, dynamics
-from scara_ros.ros.stop import STOP_TIMEOUT_SEC, spin
+from scara_ros.ros.stop import STOP_TIMEOUT_SEC, destroy, spin
 
 PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # rmw_fastrtps_cpp's, read at rclpy.init
 ARMS_PER_EXECUTOR = 10  # see serve()
@@ -175,7 +175,7 @@ class FleetSimulatorNode(Node):
         self.stop_physics()
         self.physics.join(timeout=5.0)
         for node in self.arm_nodes:
-            node.destroy_node()
+            destroy(node)
         super().destroy_node()
 
 

@@ -48,6 +48,7 @@ from scara_ros.ros.stop import (
     STOP,
     STOP_TIMEOUT_SEC,
     bounded_teardown,
+    destroy,
     spin,
     stop_on_signals,
 )
@@ -368,7 +369,7 @@ def run(
             # (seen once: scara_ik_service at 80 % CPU in destroy_when_not_in_use for 53 min
             # after 'stopped by SIGINT'); collect such cycles first (gc.freeze spares the rest)
             gc.collect()
-            node.destroy_node()
+            destroy(node)
             rclpy.try_shutdown()
     exit_flushed(0)
 

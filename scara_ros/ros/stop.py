@@ -29,7 +29,9 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 
+from rclpy.action import ActionClient, ActionServer
 from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.node import Node
 
 from scara_ros.processes import exit_flushed
 from scara_ros.ros.executor import PoolExecutor
@@ -128,6 +130,16 @@ def drain(executor: PoolExecutor, timeout_sec: float = STOP_TIMEOUT_SEC) -> None
     deadline = time.monotonic() + timeout_sec
     while executor.busy() and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=DRAIN_POLL_SEC)
+
+
+def destroy(node: Node) -> None:
+    """Destroy ``node`` and its action servers and clients. rclpy's ``destroy_node`` leaves
+    them, and their handles keep the node's alive: its DDS participant, and the participant's
+    shared-memory files in /dev/shm, outlived a simulator stopped by SIGINT (4 files a run)."""
+    for waitable in list(node.waitables):
+        if isinstance(waitable, ActionServer | ActionClient):
+            waitable.destroy()
+    node.destroy_node()
 
 
 @contextmanager
