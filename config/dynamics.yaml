@@ -1,6 +1,7 @@
 # AdeptThree SCARA simulator dynamics, computed-torque gains and the chapter-2 2-link preset
 # (SI units, REP 103). Schemas: DYNAMICS_PARAMS and CHAPTER_PARAMS in
-# scara_ros/core/physics/dynamics.py, CONTROL_PARAMS in scara_ros/core/physics/computed_torque.py.
+# scara_ros/core/physics/dynamics.py, CONTROL_PARAMS in scara_ros/core/physics/computed_torque.py,
+# PAYLOAD_PARAMS in scara_ros/core/physics/payload.py.
 # Joint order: joint1 (rad), joint2 (rad), joint3 = d3 (m, down positive), joint4 (rad).
 # Link lengths l1, l2 of the AdeptThree are the kinematic ones of config/arm.yaml.
 # Source for the chapter preset: "Solution to a System of Second Order Robot Arm by Parallel
@@ -38,6 +39,17 @@
       natural_frequency: [20.0, 20.0, 30.0, 30.0]
       # dimensionless per joint; assumed: critical damping, no overshoot without saturation.
       damping_ratio: [1.0, 1.0, 1.0, 1.0]
+      # known: the computed-torque model includes a payload attached by scara/set_payload
+      # (exact model, the error dynamics above); nominal: it keeps the arm without it, so the
+      # payload is a model error the servo terms must absorb (docs/payload.md).
+      payload_model: known
+    payload:
+      # kg; the chapter's AdeptThree carries about 25 kg; beyond the tool's own load above.
+      max_mass: 25.0
+      # m; assumed: a gripper and its part reach at most 0.3 m from the tool point.
+      max_offset: 0.3
+      # kg m^2; assumed: a 25 kg plate of 0.6 m by 0.6 m about its centre is 1.5 kg m^2.
+      max_inertia: 1.5
     chapter:
       # kg; the chapter: M1 = 2 kg, M2 = 5 kg, point masses at the link ends.
       link_mass: [2.0, 5.0]

@@ -40,8 +40,9 @@ from scara_ros.core.motion.plan import Plan, PlanResult
 from scara_ros.core.motion.planner import plan_move, planner_for
 from scara_ros.core.motion.reference import MotionSource
 from scara_ros.core.motion.velocity_follower import VelocityFollower
-from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.core.outcome import ErrorCode, Outcome, Verdict
 from scara_ros.core.physics.computed_torque import ComputedTorqueGains
+from scara_ros.core.physics.payload import Payload, check_payload
 from scara_ros.core.physics.simulation import (
     Reference,
     SimulationSettings,
@@ -72,6 +73,11 @@ class SimulatedArm(Protocol):
 
     @property
     def state(self) -> tuple[list[float], list[float], list[float]]: ...
+
+    @property
+    def payload(self) -> Payload: ...
+
+    def set_payload(self, payload: Payload) -> None: ...
 
     def reset(self) -> None: ...
 
@@ -154,8 +160,9 @@ class GoalFeedback:
 class ArmSnapshot:
     """The arm after a tick: simulated ``time`` (s), joint state and efforts (N m, N m, N,
     N m), the motion ``reference`` (where new plans start), the limits in force, why the
-    simulation stopped ('' while it runs), the active goal's feedback, and the plan the
-    reference follows with its start (simulated s), if any."""
+    simulation stopped ('' while it runs), the active goal's feedback, the plan the
+    reference follows with its start (simulated s), if any, the payload carried and the
+    controller's model of it (``control.payload_model``)."""
 
     time: float
     position: tuple[float, ...]
@@ -168,6 +175,8 @@ class ArmSnapshot:
     failure: str
     goal: GoalFeedback | None
     plan: tuple[Plan | SplineTrajectory, float] | None  # the reference's plan and its start
+    payload: Payload
+    payload_model: str
 
     @property
     def stopped(self) -> str:
@@ -256,7 +265,8 @@ class ArmController:
         return self._submit(self._command_velocity, velocity)
 
     def reset(self) -> Ticket:
-        """Back to the initial positions at rest, time 0, running, holding them."""
+        """Back to the initial positions at rest, time 0, running, holding them, with no
+        payload."""
         return self._submit(self._reset)
 
     def pause(self, paused: bool) -> Ticket:
@@ -266,6 +276,10 @@ class ArmController:
     def step(self, steps: int) -> Ticket:
         """Advance the paused arm ``steps`` physics steps (1 to one simulated second)."""
         return self._submit(self._step, steps)
+
+    def set_payload(self, payload: Payload) -> Ticket:
+        """Carry ``payload`` from the next step on (mass 0: none), if within the bounds."""
+        return self._submit(self._set_payload, payload)
 
     def reconfigure(
         self, gains: ComputedTorqueGains, settings: SimulationSettings, limits: MotionLimits
@@ -386,6 +400,8 @@ class ArmController:
             simulation.failure,
             self._feedback(q),
             (self.motion.plan, self.motion.start_time) if self.motion.plan else None,
+            simulation.payload,
+            simulation.settings.payload_model,
         )
 
     def _feedback(self, q: Sequence[float]) -> GoalFeedback | None:
@@ -562,6 +578,13 @@ class ArmController:
             self._advance(steps)
             reason = self.simulation.failure
         return self._outcome(ErrorCode.REFUSED if reason else ErrorCode.SUCCESSFUL, reason)
+
+    def _set_payload(self, ticket: Ticket, payload: Payload) -> Outcome:
+        verdict = check_payload(payload, self.simulation.settings.payload_limits)
+        if verdict.success:
+            self.simulation.set_payload(payload)
+            verdict = Verdict(ErrorCode.SUCCESSFUL, f"carrying {payload.describe()}")
+        return self._outcome(verdict.code, verdict.reason)
 
     def _reconfigure(
         self,

@@ -16,7 +16,7 @@ import types
 from collections import namedtuple
 from collections.abc import Callable
 from dataclasses import fields, is_dataclass
-from functools import cache
+from functools import cache, lru_cache
 from typing import Any
 
 import numba
@@ -32,6 +32,7 @@ _FLOAT_PATH = (
     dynamics.two_link_dynamics_terms,
     dynamics._two_link_inertia,
     dynamics.scara_dynamics_terms,
+    dynamics.offset_terms,
     dynamics.scara_acceleration_terms,
     dynamics.solve_scara,
     dynamics._solve_block,
@@ -79,6 +80,7 @@ def _tuple_type(name: str, field_names: tuple[str, ...]) -> type:
 _ARM_PROPERTIES = ("inertia_constants", "gravity_moments", "in_plane_gravity")
 
 
+@lru_cache(maxsize=256)  # bounded: each payload set makes a model
 def _model(model: ScaraDynamics) -> Any:
     """The model's constants, with those its arm's dynamics read (cached properties)."""
     arm = model.arm
@@ -106,9 +108,10 @@ def _compiled() -> dict[str, Callable[..., Any]]:
     return namespace
 
 
-def _run_arms(model, gains, step, references, q, qd, dt, torque, work):
+def _run_arms(model, control, known, gains, step, references, q, qd, dt, torque, work):
     """Step arm i of q, qd (n, 4) len(references) times, with references[s, i] (positions,
-    rates, accelerations) at step s, in place; its last torque and the work done out."""
+    rates, accelerations) at step s, in place, the law on ``control``'s model (``known``: it
+    is ``model``); its last torque and the work done out."""
     for i in range(q.shape[0]):
         x = (q[i, 0], q[i, 1], q[i, 2], q[i, 3])
         v = (qd[i, 0], qd[i, 1], qd[i, 2], qd[i, 3])
@@ -120,7 +123,9 @@ def _run_arms(model, gains, step, references, q, qd, dt, torque, work):
                 (r[1, 0], r[1, 1], r[1, 2], r[1, 3]),
                 (r[2, 0], r[2, 1], r[2, 2], r[2, 3]),
             )
-            x1, v, held = float_closed_loop_step(model, gains, step, reference, x, v, dt)  # noqa: F821
+            x1, v, held = float_closed_loop_step(  # noqa: F821
+                model, control, known, gains, step, reference, x, v, dt
+            )
             done += held_torque_work(held, x, x1)  # noqa: F821
             x = x1
         for joint in range(4):
@@ -130,12 +135,13 @@ def _run_arms(model, gains, step, references, q, qd, dt, torque, work):
 
 class CompiledLoop:
     """The closed loop of ``model`` under ``gains`` with ``integrator`` (a name of
-    :data:`scara_ros.core.physics.computed_torque.FLOAT_STEPS`), compiled, for batches of arms."""
+    :data:`scara_ros.core.physics.computed_torque.FLOAT_STEPS`), compiled, for batches of
+    arms (of ``model``, or of another model of the same arm given to :meth:`run`)."""
 
     def __init__(self, model: ScaraDynamics, gains: ComputedTorqueGains, integrator: str) -> None:
         get_stepper(integrator)  # ConfigError for an unknown name
         functions = _compiled()
-        self._model, self._gains = _model(model), constants(gains)
+        self.model, self._gains = model, constants(gains)
         self._step = functions[computed_torque.FLOAT_STEPS[integrator].__name__]
         self._run = functions["_run_arms"]
 
@@ -149,12 +155,20 @@ class CompiledLoop:
         return loop
 
     def run(
-        self, references: np.ndarray, q: np.ndarray, qd: np.ndarray, dt: float
+        self,
+        references: np.ndarray,
+        q: np.ndarray,
+        qd: np.ndarray,
+        dt: float,
+        models: tuple[ScaraDynamics, ScaraDynamics] | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Step arms q, qd (n, 4) once per reference of ``references`` (steps, n, 3, 4) of
-        ``dt`` s: their new q, qd, the torque of the last step and each arm's work (J)."""
+        ``dt`` s: their new q, qd, the torque of the last step and each arm's work (J).
+        ``models``: the arms' model and the law's (None: the loop's model for both)."""
+        plant, law = (self.model, self.model) if models is None else models
         q, qd = np.array(q, dtype=float), np.array(qd, dtype=float)
         torque, work = np.zeros_like(q), np.zeros(len(q))
         references = np.ascontiguousarray(references, dtype=float)
-        self._run(self._model, self._gains, self._step, references, q, qd, dt, torque, work)
+        arguments = (_model(plant), _model(law), law is plant, self._gains, self._step)
+        self._run(*arguments, references, q, qd, dt, torque, work)
         return q, qd, torque, work

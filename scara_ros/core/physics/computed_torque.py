@@ -8,8 +8,10 @@ and a damping ratio zeta per joint. ``sat`` clips each joint to +- its effort li
 reference (q_ref, qd_ref, qdd_ref) is a :class:`JointSample`, so a trajectory generator can
 feed it; :meth:`JointSample.at_rest` (zero rate and acceleration) holds a position.
 
-The loop holds the torque over each control step (zero-order hold) and steps the arm with
-a chosen stepper; :class:`SingleArmLoop` is the same loop for one arm in Python floats,
+The controller's model may differ from the arm's: ``control.payload_model`` says whether it
+includes an attached payload (``known``: the arm's own model) or keeps the nominal arm
+(``nominal``), so the law then runs with a model error. The loop holds the torque over each
+control step (zero-order hold) and steps the arm with a chosen stepper; :class:`SingleArmLoop` is the same loop for one arm in Python floats,
 the code a fleet runs compiled (:mod:`scara_ros.core.physics.compiled_loop`).
 """
 
@@ -49,6 +51,7 @@ from scara_ros.core.physics.integrators import (
 )
 from scara_ros.core.sample import JointSample
 
+PAYLOAD_MODELS = ("known", "nominal")
 CONTROL_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(
         "control.natural_frequency",
@@ -58,6 +61,12 @@ CONTROL_PARAMS: tuple[ParamSpec, ...] = (
         1e3,
     ),
     ParamSpec("control.damping_ratio", "closed-loop damping ratio per joint (1)", list, 0.0, 10.0),
+    ParamSpec(
+        "control.payload_model",
+        "the controller's model of an attached payload: known (the arm's) or nominal (none)",
+        kind=str,
+        choices=PAYLOAD_MODELS,
+    ),
 )
 _VECTOR_SIZES = {"natural_frequency": 4, "damping_ratio": 4}
 ZERO = (0.0, 0.0, 0.0, 0.0)
@@ -121,23 +130,27 @@ def computed_torque(
     model: ScaraDynamics, gains: ComputedTorqueGains, reference: JointSample, q: Any, qd: Any
 ) -> np.ndarray:
     """(..., 4) saturated computed torque (N m, N m, N, N m) at joint state ``q``, ``qd``."""
-    return stacked(_saturated_torque(model, gains, reference, columns(q), columns(qd))[0])
+    return stacked(_saturated_torque(model, model, gains, reference, columns(q), columns(qd))[0])
 
 
 def _saturated_torque(
     model: ScaraDynamics,
+    control: ScaraDynamics,
     gains: ComputedTorqueGains,
     reference: JointSample,
     q: Sequence[np.ndarray],
     qd: Sequence[np.ndarray],
 ) -> tuple[Terms, Terms]:
-    """Saturated torque and the accelerations it gives at (q, qd), per joint (arrays)."""
+    """Saturated torque of the law with ``control``'s model and the accelerations it gives
+    the arm ``model`` at (q, qd), per joint (arrays)."""
     components = reference.components()
-    inertia, bias, raw = torque_terms(model, gains, array_cos_sin, components, q, qd)
+    inertia, bias, raw = torque_terms(control, gains, array_cos_sin, components, q, qd)
     torque = tuple(
         np.minimum(np.maximum(t, -limit), limit)
         for t, limit in zip(raw, model.effort_limit, strict=True)
     )
+    if control is not model:
+        return torque, acceleration_terms(model, array_cos_sin, q, qd, torque)
     return torque, solve_dynamics(inertia, bias, torque)
 
 
@@ -149,9 +162,11 @@ def closed_loop_step(
     qd: Any,
     dt: float,
     stepper: Stepper = RKAM,
+    control: ScaraDynamics | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One control step of ``dt`` s: the torque, held over the step, and the arm stepped by
-    ``stepper``. Returns the new q, qd and the torque applied, each (..., 4).
+    """One control step of ``dt`` s: the torque (of the law with ``control``'s model, by
+    default the arm's), held over the step, and the arm stepped by ``stepper``. Returns the
+    new q, qd and the torque applied, each (..., 4).
 
     No simulator runs this numpy path: one arm runs the float path below (SingleArmLoop), a
     fleet its compiled copy (compiled_loop). It is the reference they are checked against,
@@ -161,7 +176,8 @@ def closed_loop_step(
     are (..., 4) views of that storage, so feeding them back costs no copy.
     """
     q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
-    torque, first = _saturated_torque(model, gains, reference, columns(q), columns(qd))
+    law = model if control is None else control
+    torque, first = _saturated_torque(model, law, gains, reference, columns(q), columns(qd))
     batch_ndim = q.ndim - 1
 
     def acceleration(_t: Any, y: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -181,7 +197,7 @@ class SingleArmLoop:
 
     ``q`` and ``qd`` (lists of 4 floats) are the joint state and ``torque`` the torque of the
     last step (N m, N m, N, N m); it holds its initial position until :meth:`command` sets a
-    reference.
+    reference. ``control`` is the law's model (None: the arm's ``model``).
     """
 
     def __init__(
@@ -191,9 +207,11 @@ class SingleArmLoop:
         q: Sequence[float],
         qd: Sequence[float] = ZERO,
         integrator: str = "rkam",
+        control: ScaraDynamics | None = None,
     ) -> None:
         get_stepper(integrator)  # ConfigError for an unknown name
         self.model, self.gains, self._step = model, gains, FLOAT_STEPS[integrator]
+        self.control = model if control is None else control
         self.q, self.qd = [float(x) for x in q], [float(x) for x in qd]
         self.torque = list(ZERO)
         self.command(self.q)
@@ -221,10 +239,13 @@ class SingleArmLoop:
 
     def run(self, steps: int, dt: float) -> float:
         """Advance ``steps`` steps of ``dt`` s; return the work the actuators did (J)."""
-        model, gains, reference, step = self.model, self.gains, self._reference, self._step
+        model, control, gains = self.model, self.control, self.gains
+        reference, step, known = self._reference, self._step, self.control is self.model
         q, qd, torque, work = tuple(self.q), tuple(self.qd), self.torque, 0.0
         for _ in range(steps):
-            q1, qd, torque = float_closed_loop_step(model, gains, step, reference, q, qd, dt)
+            q1, qd, torque = float_closed_loop_step(
+                model, control, known, gains, step, reference, q, qd, dt
+            )
             work += held_torque_work(torque, q, q1)
             q = q1
         self.q, self.qd, self.torque = list(q), list(qd), list(torque)
@@ -237,6 +258,8 @@ class SingleArmLoop:
 
 def float_closed_loop_step(
     model: ScaraDynamics,
+    control: ScaraDynamics,
+    known: bool,
     gains: ComputedTorqueGains,
     step: Callable[..., tuple[Terms, Terms]],
     reference: tuple[Terms, Terms, Terms],
@@ -244,11 +267,16 @@ def float_closed_loop_step(
     qd: Terms,
     h: float,
 ) -> tuple[Terms, Terms, Terms]:
-    """:func:`closed_loop_step` of one arm in floats with ``step`` (of :data:`FLOAT_STEPS`):
-    the new q, qd and the torque held over the step."""
-    inertia, bias, raw = torque_terms(model, gains, float_cos_sin, reference, q, qd)
+    """:func:`closed_loop_step` of one arm in floats with ``step`` (of :data:`FLOAT_STEPS`),
+    the law on ``control``'s model (``known``: it is the arm's ``model``): the new q, qd and
+    the torque held over the step."""
+    inertia, bias, raw = torque_terms(control, gains, float_cos_sin, reference, q, qd)
     torque = _saturated(raw, model.effort_limit)
-    q1, qd1 = step(model, torque, q, qd, solve_scara(inertia, bias, torque), h)
+    if known:
+        first = solve_scara(inertia, bias, torque)
+    else:
+        first = scara_acceleration_terms(model, float_cos_sin, q, qd, torque)
+    q1, qd1 = step(model, torque, q, qd, first, h)
     return q1, qd1, torque
 
 

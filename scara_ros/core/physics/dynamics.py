@@ -37,6 +37,18 @@ Viscous friction F q' adds to the bias on every joint:
 In closed form, with r = tau - bias: A [q1'', q2''] = [r1 + r4, r2 + r4], d3'' = r3 / m3 and
 q4'' = q1'' + q2'' + r4 / J4.
 
+A payload (:mod:`payload`: mass m, centre of mass at a distance r from the tool axis in the
+direction beta of the tool frame, inertia Ic about its own vertical axis) adds m to M2 and to
+m3, and Ic + m r^2 to J4. Its offset couples the wrist to links 1 and 2: with the absolute
+angles t1 = q1, t12 = q1 + q2 and the yaw phi = q1 + q2 - q4, its kinetic energy has the
+cross terms k1 t1' phi' + k2 t12' phi', k1 = m r l1 cos(q2 - q4 + beta), k2 = m r l2
+cos(beta - q4), so M gains g u^T + u g^T with g = (k1 + k2, k2, 0, 0) and u = (1, 1, 0, -1),
+and the bias the Coriolis forces of a planar chain in absolute angles (f_i = -sum_j C_ij
+sin(D_ij) t_j'^2), mapped to the joints by tau = T^T f, plus the offset's in-plane gravity
+moment m r (gx sin(phi + beta) - gy cos(phi + beta)) on phi. The closed form then solves
+(A - g g^T / J4) [q1'', q2''] = [r1 + r4, r2 + r4] + g r4 / J4, the yaw acceleration
+phi'' = -(r4 + g . [q1'', q2'']) / J4 and q4'' = q1'' + q2'' - phi''.
+
 Arrays: the last axis is the joint axis, leading axes are batch axes. The model classes
 also give the terms per joint component (floats or arrays) for the single-arm float path.
 """
@@ -62,6 +74,7 @@ from scara_ros.core.params import (
     load_params_file,
     read_params,
 )
+from scara_ros.core.physics.payload import NO_PAYLOAD, Payload
 
 CosSin = Callable[[Scalar], tuple[Scalar, Scalar]]
 Terms = tuple[Scalar, ...]
@@ -242,17 +255,37 @@ def _two_link_inertia(constants: tuple[float, float, float], c2: Scalar) -> Term
 def scara_dynamics_terms(
     model: Any, cos_sin: CosSin, q: Sequence[Scalar], qd: Sequence[Scalar]
 ) -> tuple[Terms, Terms]:
-    """A :class:`ScaraDynamics`' inertia terms and bias B + C + F q' per joint (N m, N m, N,
-    N m)."""
+    """A :class:`ScaraDynamics`' inertia terms (A11, A12, A22, m3, J4, g1, g2) and bias
+    B + C + F q' per joint (N m, N m, N, N m)."""
     (a11, a12, a22), (bias1, bias2) = two_link_dynamics_terms(model.arm, cos_sin, q, qd)
     f1, f2, f3, f4 = model.viscous_friction
-    bias = (
-        bias1 + f1 * qd[0],
-        bias2 + f2 * qd[1],
-        f3 * qd[2] - model.quill_mass * model.quill_gravity,
-        f4 * qd[3],
-    )
-    return (a11, a12, a22, model.quill_mass, model.wrist_inertia), bias
+    bias1, bias2, bias4 = bias1 + f1 * qd[0], bias2 + f2 * qd[1], f4 * qd[3]
+    g1, g2 = 0.0 * a11, 0.0 * a11
+    if model.offset_coupling[1] != 0.0:
+        (g1, g2), (extra1, extra2, yaw) = offset_terms(model, cos_sin, q, qd)
+        bias1, bias2, bias4 = bias1 + extra1 + yaw, bias2 + extra2 + yaw, bias4 - yaw
+    bias = (bias1, bias2, f3 * qd[2] - model.quill_mass * model.quill_gravity, bias4)
+    return (a11, a12, a22, model.quill_mass, model.wrist_inertia, g1, g2), bias
+
+
+def offset_terms(
+    model: Any, cos_sin: CosSin, q: Sequence[Scalar], qd: Sequence[Scalar]
+) -> tuple[tuple[Scalar, Scalar], Terms]:
+    """The payload offset's coupling g = (k1 + k2, k2) (kg m^2), and its forces on t1, t12
+    and phi (absolute angles, N m: module docstring) as joint 1 and 2 shares and the yaw's."""
+    c13, c23 = model.offset_coupling
+    beta = model.offset_angle
+    (cos13, sin13), (cos23, sin23) = cos_sin(q[1] - q[3] + beta), cos_sin(beta - q[3])
+    k1, k2 = c13 * cos13, c23 * cos23
+    s13, s23 = c13 * sin13, c23 * sin23
+    yaw_rate, rate12 = qd[0] + qd[1] - qd[3], qd[0] + qd[1]
+    on_12 = -s23 * yaw_rate * yaw_rate
+    on_yaw = s13 * qd[0] * qd[0] + s23 * rate12 * rate12
+    if model.arm.in_plane_gravity:
+        moment_x, moment_y = model.offset_gravity
+        cos_yaw, sin_yaw = cos_sin(q[0] + q[1] - q[3] + beta)
+        on_yaw = on_yaw + moment_x * sin_yaw - moment_y * cos_yaw
+    return (k1 + k2, k2), (on_12 - s13 * yaw_rate * yaw_rate, on_12, on_yaw)
 
 
 def scara_acceleration_terms(
@@ -265,10 +298,21 @@ def scara_acceleration_terms(
 
 def solve_scara(inertia: Terms, bias: Terms, tau: Sequence[Scalar]) -> Terms:
     """q'' = M^-1 (tau - bias) of the 4 joints in closed form (module docstring): the 2x2
-    block, then the quill, and the wrist coupled to joints 1-2."""
+    block less the payload offset's coupling, then the quill, and the wrist coupled to
+    joints 1-2."""
+    wrist, g1, g2 = inertia[4], inertia[5], inertia[6]
     r4 = tau[3] - bias[3]
-    qdd1, qdd2 = _solve_block(inertia, tau[0] - bias[0] + r4, tau[1] - bias[1] + r4)
-    return qdd1, qdd2, (tau[2] - bias[2]) / inertia[3], qdd1 + qdd2 + r4 / inertia[4]
+    reduced = (
+        inertia[0] - g1 * g1 / wrist,
+        inertia[1] - g1 * g2 / wrist,
+        inertia[2] - g2 * g2 / wrist,
+    )
+    share = r4 / wrist
+    qdd1, qdd2 = _solve_block(
+        reduced, tau[0] - bias[0] + r4 + g1 * share, tau[1] - bias[1] + r4 + g2 * share
+    )
+    yaw = -(r4 + g1 * qdd1 + g2 * qdd2) / wrist
+    return qdd1, qdd2, (tau[2] - bias[2]) / inertia[3], qdd1 + qdd2 - yaw
 
 
 def _solve_block(inertia: Terms, r1: Scalar, r2: Scalar) -> tuple[Scalar, Scalar]:
@@ -280,9 +324,16 @@ def _solve_block(inertia: Terms, r1: Scalar, r2: Scalar) -> tuple[Scalar, Scalar
 
 def apply_scara(inertia: Terms, bias: Terms, qdd: Sequence[Scalar]) -> Terms:
     """tau = M q'' + bias of the 4 joints."""
-    wrist = inertia[4] * (qdd[0] + qdd[1] - qdd[3])  # J4 w', the wrist's yaw acceleration
+    yaw = qdd[0] + qdd[1] - qdd[3]  # the wrist's yaw acceleration
+    wrist, g1, g2 = inertia[4], inertia[5], inertia[6]
+    coupled = g1 * qdd[0] + g2 * qdd[1]  # the payload offset's share
     tau1, tau2 = _apply_block(inertia, bias, qdd[0], qdd[1])
-    return tau1 + wrist, tau2 + wrist, inertia[3] * qdd[2] + bias[2], bias[3] - wrist
+    return (
+        tau1 + (wrist + g1) * yaw + coupled,
+        tau2 + (wrist + g2) * yaw + coupled,
+        inertia[3] * qdd[2] + bias[2],
+        bias[3] - wrist * yaw - coupled,
+    )
 
 
 def _apply_block(inertia: Terms, bias: Terms, x1: Scalar, x2: Scalar) -> tuple[Scalar, Scalar]:
@@ -303,6 +354,10 @@ class ScaraDynamics:
     wrist_inertia: float
     viscous_friction: tuple[float, float, float, float]
     effort_limit: tuple[float, float, float, float]
+    payload: Payload = NO_PAYLOAD  # attached (with_payload): in the masses and terms above
+    offset_coupling: tuple[float, float] = (0.0, 0.0)  # m r l1, m r l2 (kg m^2)
+    offset_gravity: tuple[float, float] = (0.0, 0.0)  # m r (gx, gy) (N m)
+    offset_angle: float = 0.0  # beta (rad)
     n_joints: ClassVar[int] = 4
 
     @classmethod
@@ -326,10 +381,34 @@ class ScaraDynamics:
             params["effort_limit"],
         )
 
+    def with_payload(self, payload: Payload) -> ScaraDynamics:
+        """This nominal arm (no payload attached) carrying ``payload`` (module docstring)."""
+        if self.payload.attached:
+            raise ValueError(f"the arm carries {self.payload.describe()} already")
+        if not payload.attached:
+            return self
+        mass, radius = payload.mass, payload.radius
+        (elbow, forearm), (l1, l2), (gx, gy) = self.arm.mass, self.arm.length, self.arm.gravity
+        return replace(
+            self,
+            arm=TwoLinkArm((elbow, forearm + mass), self.arm.length, self.arm.gravity),
+            quill_mass=self.quill_mass + mass,
+            wrist_inertia=self.wrist_inertia + payload.inertia + mass * radius * radius,
+            payload=payload,
+            offset_coupling=(mass * radius * l1, mass * radius * l2),
+            offset_gravity=(mass * radius * gx, mass * radius * gy),
+            offset_angle=payload.angle,
+        )
+
     def inertia_terms(self, cos_sin: CosSin, q: Sequence[Scalar]) -> Terms:
-        """(A11, A12, A22, m3, J4): the arm's 2x2 block, the quill mass and the wrist inertia,
-        from which M follows (module docstring)."""
-        return (*self.arm.inertia_terms(cos_sin, q), self.quill_mass, self.wrist_inertia)
+        """(A11, A12, A22, m3, J4, g1, g2): the arm's 2x2 block, the quill mass, the wrist
+        inertia and the payload offset's coupling, from which M follows (module docstring)."""
+        block = self.arm.inertia_terms(cos_sin, q)
+        if self.offset_coupling[1] != 0.0:
+            coupling = offset_terms(self, cos_sin, q, (0.0 * q[0],) * 4)[0]
+        else:
+            coupling = (0.0 * block[0], 0.0 * block[0])
+        return (*block, self.quill_mass, self.wrist_inertia, *coupling)
 
     def dynamics_terms(
         self, cos_sin: CosSin, q: Sequence[Scalar], qd: Sequence[Scalar]
@@ -338,11 +417,17 @@ class ScaraDynamics:
         return scara_dynamics_terms(self, cos_sin, q, qd)
 
     def potential_energy_terms(self, cos_sin: CosSin, q: Sequence[Scalar]) -> Scalar:
-        """Arm potential plus -m3 g3 d3 (J): masses' positions from the joint-1 axis, d3 = 0."""
-        return (
+        """Arm potential plus -m3 g3 d3 (J) and the payload offset's in-plane part: masses'
+        positions from the joint-1 axis, d3 = 0."""
+        potential = (
             self.arm.potential_energy_terms(cos_sin, q)
             - self.quill_mass * self.quill_gravity * q[2]
         )
+        if self.offset_coupling[1] != 0.0 and self.arm.in_plane_gravity:
+            moment_x, moment_y = self.offset_gravity
+            cos_yaw, sin_yaw = cos_sin(q[0] + q[1] - q[3] + self.offset_angle)
+            potential = potential - (moment_x * cos_yaw + moment_y * sin_yaw)
+        return potential
 
 
 Model = TwoLinkArm | ScaraDynamics
@@ -370,6 +455,7 @@ def kinetic_energy_terms(inertia: Terms, qd: Sequence[Scalar]) -> Scalar:
     if len(qd) == 4:
         yaw_rate = v1 + v2 - qd[3]
         twice = twice + inertia[3] * qd[2] * qd[2] + inertia[4] * yaw_rate * yaw_rate
+        twice = twice + 2.0 * yaw_rate * (inertia[5] * v1 + inertia[6] * v2)
     return 0.5 * twice
 
 
@@ -399,10 +485,14 @@ def mass_matrix(model: Model, q: Any) -> np.ndarray:
     matrix = np.zeros((*shape, model.n_joints, model.n_joints))
     matrix[..., 0, 0], matrix[..., 0, 1], matrix[..., 1, 0], matrix[..., 1, 1] = a11, a12, a12, a22
     if rest:
-        quill, wrist = rest
+        quill, wrist, g1, g2 = rest
         matrix[..., 2, 2] = quill
         wrist_rate = np.array([1.0, 1.0, 0.0, -1.0])  # w = q1' + q2' - q4'
         matrix += np.multiply.outer(np.asarray(wrist), np.outer(wrist_rate, wrist_rate))
+        coupling = np.zeros((*shape, 4))
+        coupling[..., 0], coupling[..., 1] = g1, g2
+        cross = coupling[..., :, None] * wrist_rate
+        matrix += cross + np.swapaxes(cross, -1, -2)
     return matrix
 
 

@@ -12,6 +12,9 @@ arm (``SimulatedArm`` in :mod:`scara_ros.core.owner.arm_controller`, which
 A tick has two phases: inside :meth:`FleetSimulation.batch`, each arm's ``advance`` only
 samples its reference for the coming steps; leaving it integrates them all at once.
 Outside, ``advance`` steps that one arm alone (a paused arm's ``step`` command).
+
+Each arm may carry a payload of its own: the arms of one model (the nominal one, or each
+payload's) are integrated by one call, the compiled loop given that model.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from scara_ros.core.params import ConfigError
 from scara_ros.core.physics.compiled_loop import CompiledLoop
 from scara_ros.core.physics.computed_torque import ComputedTorqueGains
 from scara_ros.core.physics.dynamics import ScaraDynamics
+from scara_ros.core.physics.payload import NO_PAYLOAD, Payload
 from scara_ros.core.physics.simulation import (
     Reference,
     SimulationSettings,
@@ -40,7 +44,8 @@ from scara_ros.core.physics.simulation import (
 class FleetSimulation:
     """N arms of one ``model`` under computed-torque control, stepped together.
 
-    ``initial_positions`` (N, 4) (rad, rad, m, rad): where each arm starts and resets to.
+    ``initial_positions`` (N, 4) (rad, rad, m, rad): where each arm starts and resets to;
+    ``models[i]`` is arm i's model, ``model`` with its ``payloads[i]``.
     """
 
     def __init__(
@@ -60,6 +65,7 @@ class FleetSimulation:
         self.q, self.qd, self.torque = initial.copy(), np.zeros((count, 4)), np.zeros((count, 4))
         self.commanded = np.stack([initial, np.zeros((count, 4)), np.zeros((count, 4))])
         self.time = np.zeros(count)
+        self.payloads, self.models = [NO_PAYLOAD] * count, [model] * count
         self.failure = [""] * count
         self.at_fixed_point = np.zeros(count, dtype=int)
         self._batching = False
@@ -81,7 +87,9 @@ class FleetSimulation:
             self._integrate(scheduled)
 
     def reset(self, arm: int) -> None:
-        """Arm ``arm`` back to its initial positions at rest, holding them, time 0, running."""
+        """Arm ``arm`` back to its initial positions at rest, holding them, with no payload,
+        time 0, running."""
+        self.set_payload(arm, NO_PAYLOAD)
         self.q[arm], self.qd[arm], self.torque[arm] = self.initial[arm], 0.0, 0.0
         self.commanded[0, arm], self.commanded[1:, arm] = self.initial[arm], 0.0
         self.time[arm], self.failure[arm], self.at_fixed_point[arm] = 0.0, "", 0
@@ -92,6 +100,11 @@ class FleetSimulation:
         self.loop = CompiledLoop.prepared(self.model, gains, settings.integrator)
         self.gains, self.settings = gains, settings
         self.at_fixed_point[:] = 0
+
+    def set_payload(self, arm: int, payload: Payload) -> None:
+        """Arm ``arm`` carries ``payload`` (checked) from its next step on; its state goes on."""
+        self.payloads[arm], self.models[arm] = payload, self.model.with_payload(payload)
+        self.at_fixed_point[arm] = 0
 
     def prepare(self, integrator: str) -> None:
         """Compile the loop for ``integrator`` now (seconds the first time in a process):
@@ -121,9 +134,10 @@ class FleetSimulation:
             scheduled, self._scheduled = self._scheduled, {}
             self._integrate(scheduled)
 
-    def _energy(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """(n,) kinetic plus potential energy of arms at ``q``, ``qd`` (n, 4) (J)."""
-        return energy(self.model, columns(q), columns(qd), cos_sin)
+    @staticmethod
+    def _energy(model: ScaraDynamics, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """(n,) kinetic plus potential energy of arms of ``model`` at ``q``, ``qd`` (n, 4) (J)."""
+        return energy(model, columns(q), columns(qd), cos_sin)
 
     def _sampled(self, arm: int, steps: int, reference: Reference) -> np.ndarray:
         """(steps, 3, 4) reference positions, rates and accelerations at each step start."""
@@ -131,24 +145,30 @@ class FleetSimulation:
         return np.array([reference(start + step * dt) for step in range(steps)], dtype=float)
 
     def _integrate(self, scheduled: dict[int, tuple[int, np.ndarray | None]]) -> None:
-        """Step the scheduled arms together, as many steps as each asked for."""
-        by_steps: dict[int, list[int]] = {}
+        """Step the scheduled arms together, as many steps as each asked for, those of one
+        model at once."""
+        groups: dict[tuple[int, int], list[int]] = {}
         for arm, (steps, _) in scheduled.items():
-            by_steps.setdefault(steps, []).append(arm)
-        for steps, arms in by_steps.items():
-            self._step_together(np.array(arms), steps, [scheduled[arm][1] for arm in arms])
+            groups.setdefault((steps, id(self.models[arm])), []).append(arm)
+        for (steps, _), arms in groups.items():
+            samples = [scheduled[arm][1] for arm in arms]
+            self._step_together(np.array(arms), steps, samples, self.models[arms[0]])
 
-    def _step_together(self, arms: np.ndarray, steps: int, samples: list) -> None:
-        """Integrate ``arms`` ``steps`` steps in one batch, then guard each arm alone."""
+    def _step_together(
+        self, arms: np.ndarray, steps: int, samples: list, model: ScaraDynamics
+    ) -> None:
+        """Integrate ``arms`` (of ``model``) ``steps`` steps in one batch, then guard each
+        arm alone."""
         held = self.commanded[:, arms].transpose(1, 0, 2)  # (n, 3, 4)
         references = np.stack(
             [held[i][None].repeat(steps, 0) if s is None else s for i, s in enumerate(samples)],
             axis=1,
         )  # (steps, n, 3, 4)
         q0, qd0 = self.q[arms], self.qd[arms]
+        models = model, self.settings.control_model(self.model, model)
         with np.errstate(all="ignore"):  # a blow-up is caught below, per arm
-            q, qd, torque, work = self.loop.run(references, q0, qd0, self.settings.dt)
-            gain = self._energy(q, qd) - self._energy(q0, qd0) - work
+            q, qd, torque, work = self.loop.run(references, q0, qd0, self.settings.dt, models)
+            gain = self._energy(model, q, qd) - self._energy(model, q0, qd0) - work
         for i, arm in enumerate(arms.tolist()):
             reason = blow_up_reason(
                 self.time[arm], q[i].tolist(), qd[i].tolist(), gain[i].item, self.settings
@@ -198,6 +218,14 @@ class FleetArm:
         """Positions, velocities and efforts (N m, N m, N, N m) of joint1..joint4."""
         fleet, i = self.fleet, self.index
         return fleet.q[i].tolist(), fleet.qd[i].tolist(), fleet.torque[i].tolist()
+
+    @property
+    def payload(self) -> Payload:
+        """What this arm carries."""
+        return self.fleet.payloads[self.index]
+
+    def set_payload(self, payload: Payload) -> None:
+        self.fleet.set_payload(self.index, payload)
 
     def reset(self) -> None:
         self.fleet.reset(self.index)

@@ -19,7 +19,12 @@ import numpy as np
 
 from scara_ros.core.arrays import Scalar
 from scara_ros.core.params import ConfigError, ParamSpec, check_params
-from scara_ros.core.physics.computed_torque import ZERO, ComputedTorqueGains, SingleArmLoop
+from scara_ros.core.physics.computed_torque import (
+    CONTROL_PARAMS,
+    ZERO,
+    ComputedTorqueGains,
+    SingleArmLoop,
+)
 from scara_ros.core.physics.dynamics import (
     CosSin,
     ScaraDynamics,
@@ -27,6 +32,7 @@ from scara_ros.core.physics.dynamics import (
     kinetic_energy_terms,
 )
 from scara_ros.core.physics.integrators import STEPPERS, get_stepper
+from scara_ros.core.physics.payload import NO_PAYLOAD, Payload, PayloadLimits
 
 SIMULATION_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("dt", "physics step (s)", minimum=1e-5, maximum=0.01, read_only=True),
@@ -40,23 +46,41 @@ SIMULATION_PARAMS: tuple[ParamSpec, ...] = (
 )
 
 
+_PAYLOAD_MODEL = next(spec for spec in CONTROL_PARAMS if spec.name == "control.payload_model")
+
+
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Step ``dt`` (s), integrator name, initial joint positions, blow-up tolerance (J)."""
+    """Step ``dt`` (s), integrator name, initial joint positions, blow-up tolerance (J), the
+    controller's payload model (``control.payload_model``) and the payload's bounds."""
 
     dt: float
     integrator: str
     initial_positions: tuple[float, ...]
     energy_tolerance: float
+    payload_limits: PayloadLimits
+    payload_model: str = "known"
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any]) -> SimulationSettings:
+        """From SIMULATION_PARAMS, PAYLOAD_PARAMS and ``control.payload_model``."""
         checked = check_params(SIMULATION_PARAMS, values)
         get_stepper(checked["integrator"])
         initial = tuple(float(x) for x in checked["initial_positions"])
         if len(initial) != 4 or not np.isfinite(initial).all():
             raise ConfigError(f"initial_positions = {list(initial)} must be 4 finite numbers")
-        return cls(checked["dt"], checked["integrator"], initial, checked["energy_tolerance"])
+        return cls(
+            checked["dt"],
+            checked["integrator"],
+            initial,
+            checked["energy_tolerance"],
+            PayloadLimits.from_params(values),
+            check_params((_PAYLOAD_MODEL,), values)[_PAYLOAD_MODEL.name],
+        )
+
+    def control_model(self, nominal: ScaraDynamics, model: ScaraDynamics) -> ScaraDynamics:
+        """The law's model of an arm ``model`` whose nominal is ``nominal``."""
+        return model if self.payload_model == "known" else nominal
 
 
 Reference = Callable[[float], tuple[Sequence[float], Sequence[float], Sequence[float]]]
@@ -85,9 +109,11 @@ def make_loop(
     integrator: str,
     q: Sequence[float],
     qd: Sequence[float] = ZERO,
+    control: ScaraDynamics | None = None,
 ) -> ArmLoop:
-    """The fastest loop for ``integrator``: one arm in Python floats."""
-    return SingleArmLoop(model, gains, q, qd, integrator)
+    """The fastest loop for ``integrator``: one arm in Python floats (the law on
+    ``control``'s model, None: the arm's)."""
+    return SingleArmLoop(model, gains, q, qd, integrator, control)
 
 
 def energy(
@@ -103,19 +129,23 @@ def energy(
 
 
 class ArmSimulation:
-    """The arm, its simulated time (s), and the reason it stopped ('' while running)."""
+    """The arm, its simulated time (s), and the reason it stopped ('' while running).
+
+    ``nominal`` is the arm as configured, ``model`` the one simulated: the nominal arm with
+    the attached ``payload``.
+    """
 
     def __init__(
         self, model: ScaraDynamics, gains: ComputedTorqueGains, settings: SimulationSettings
     ) -> None:
-        self.model, self.gains, self.settings = model, gains, settings
+        self.nominal, self.gains, self.settings = model, gains, settings
         self.reset()
 
     def reset(self) -> None:
-        """Back to the initial positions at rest, holding them, at time 0, running."""
-        self.loop = make_loop(
-            self.model, self.gains, self.settings.integrator, self.settings.initial_positions
-        )
+        """Back to the initial positions at rest, holding them, with no payload, at time 0,
+        running."""
+        self.model, self.payload = self.nominal, NO_PAYLOAD
+        self.loop = self._loop(self.settings.initial_positions, ZERO)
         self.time = 0.0
         self.failure = ""
         self.at_fixed_point = 0  # steps of a batch that leaves the held arm as it is
@@ -124,9 +154,24 @@ class ArmSimulation:
         """Use ``gains`` and ``settings`` (the same ``dt``) from the next step on; the state,
         the reference and the time go on."""
         check_same_step(self.settings, settings)
-        loop = self.loop
         self.gains, self.settings = gains, settings
-        self.loop = make_loop(self.model, gains, settings.integrator, loop.q, loop.qd)
+        self._carry_on()
+
+    def set_payload(self, payload: Payload) -> None:
+        """Carry ``payload`` (checked) from the next step on, as a grasp would: the joint
+        state goes on, the rigid body changes."""
+        self.model, self.payload = self.nominal.with_payload(payload), payload
+        self._carry_on()
+
+    def _loop(self, q: Sequence[float], qd: Sequence[float]) -> ArmLoop:
+        settings = self.settings
+        control = settings.control_model(self.nominal, self.model)
+        return make_loop(self.model, self.gains, settings.integrator, q, qd, control)
+
+    def _carry_on(self) -> None:
+        """A new loop of the current model and settings from the state the last one left."""
+        loop = self.loop
+        self.loop = self._loop(loop.q, loop.qd)
         self.loop.torque = loop.torque
         self.loop.command(*loop.commanded)
         self.at_fixed_point = 0
