@@ -43,7 +43,8 @@ def arm_of(payload: Payload, direction=None):
     values = VALUES if direction is None else {**VALUES, "dynamics.gravity_direction": direction}
     core = ScaraDynamics.from_params(values, (GEOMETRY.l1, GEOMETRY.l2)).with_payload(payload)
     rigid = pin.buildModelFromXML(robot_urdf(GEOMETRY, values, payload))
-    rigid.gravity.linear = values["dynamics.gravity"] * np.array(values["dynamics.gravity_direction"])
+    gravity = values["dynamics.gravity"] * np.array(values["dynamics.gravity_direction"])
+    rigid.gravity.linear = gravity
     return core, rigid
 
 
@@ -83,7 +84,8 @@ def test_the_energies_with_a_payload_are_the_rigid_bodys(direction):
             (potential_energy(core, q + e) - potential_energy(core, q - e)) / (2 * step)
             for e in np.eye(4) * step
         ]
-        np.testing.assert_allclose(gradient, pin.computeGeneralizedGravity(rigid, data, q), atol=1e-6)
+        gravity = pin.computeGeneralizedGravity(rigid, data, q)
+        np.testing.assert_allclose(gradient, gravity, atol=1e-6)
 
 
 def test_inverse_dynamics_inverts_forward_dynamics_with_a_payload():

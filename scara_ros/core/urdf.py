@@ -31,9 +31,7 @@ _HEADER = """<?xml version="1.0"?>
 """
 
 
-def robot_urdf(
-    model: ScaraModel, values: Mapping[str, Any], payload: Payload = NO_PAYLOAD
-) -> str:
+def robot_urdf(model: ScaraModel, values: Mapping[str, Any], payload: Payload = NO_PAYLOAD) -> str:
     """The URDF of the arm with geometry ``model`` and ``dynamics.*`` parameter ``values``,
     carrying ``payload``."""
     params = read_dynamics_params(values)

@@ -3,9 +3,10 @@
 Entry point ``scara_fleet_simulator``. ``arms`` lists the arms' namespaces, relative to the
 node's (``cell1/arm1``, ...); each arm gets the interface of ``scara_joint_simulator`` under
 its namespace, on a node of its own (:mod:`scara_ros.ros.arm_interface`): joint_states,
-status, reset, pause, step, the motion actions and topics and the trajectory controller. An
-arm starts, and resets, at ``initial_positions_of.<its namespace, dots for slashes>`` if that
-is set, else at ``initial_positions``; both are read-only here. The other parameters are the
+status, reset, pause, step, set_payload (a payload per arm), the motion actions and topics
+and the trajectory controller. An arm starts, and resets, at ``initial_positions_of.<its
+namespace, dots for slashes>`` if that is set, else at ``initial_positions``; both are
+read-only here. The other parameters are the
 single simulator's, for every arm at once and live where they are live there, except
 ``publish_clock``: the arms' simulated times part after one is reset, so the fleet stamps
 with the node's clock. One physics thread serves every arm's commands and steps all arms
@@ -18,6 +19,7 @@ import os
 import re
 import sys
 import threading
+from functools import partial
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -75,7 +77,7 @@ class FleetSimulatorNode(Node):
         initial = self._initial_positions(names, live)
         fleet = FleetSimulation(dynamics(values, live), live.gains, live.settings, initial)
         self.fleet = FleetController(fleet, live.limits)
-        urdf = robot_urdf(live.limits.model, values)
+        urdf = partial(robot_urdf, live.limits.model, values)
         self.arm_nodes = [self._arm_node(name) for name in names]
         self.interfaces = [
             ArmInterface(node, arm, urdf, lambda: self.live.controller, self._offset(arm))

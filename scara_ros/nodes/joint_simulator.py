@@ -5,7 +5,8 @@ integrator named by ``integrator`` and publishes ``joint_states`` at ``publish_r
 by ``real_time_factor`` (0: as fast as possible); with ``publish_clock`` it also publishes
 the simulated time on ``/clock`` (which exists only then) and stamps with it. Geometry,
 dynamics and ``dt`` are read-only; every other parameter applies live, at a step boundary.
-Services ``scara/reset``, ``scara/pause`` and ``scara/step`` (steps while paused);
+Services ``scara/reset``, ``scara/pause``, ``scara/step`` (steps while paused) and
+``scara/set_payload`` (the rigid body changes at the next step; ``robot_description`` follows);
 ``scara/simulator_status`` reports, about once a second, the simulated time, the achieved
 real-time factor and how far behind the loop runs (behind schedule it catches up for at most
 0.25 s, then sleeps and lets simulated time slip), and at once a numerical blow-up or a fault
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import sys
 import threading
+from functools import partial
 
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -58,7 +60,7 @@ class JointSimulatorNode(Node):
         self.interface = ArmInterface(
             self,
             self.arm,
-            robot_urdf(live.limits.model, values),
+            partial(robot_urdf, live.limits.model, values),
             lambda: self.live.controller,
             self.clock_offset,
         )

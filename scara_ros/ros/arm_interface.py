@@ -1,8 +1,9 @@
 """One simulated arm's ROS interface, for the single-arm simulator and for each arm of a fleet.
 
 On its node, with relative names (a namespace moves them with the arm): ``joint_states``,
-the latched ``scara/simulator_status`` and ``robot_description``, the services
-``scara/reset``, ``scara/pause`` and ``scara/step``, the motion actions and topics
+the latched ``scara/simulator_status`` and ``robot_description`` (published again when the
+payload changes), the services ``scara/reset``, ``scara/pause``, ``scara/step`` and
+``scara/set_payload``, the motion actions and topics
 (:mod:`scara_ros.ros.motion_server`) and the trajectory controller
 (:mod:`scara_ros.ros.trajectory_controller`). The physics thread hands it each snapshot.
 """
@@ -18,12 +19,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-from scara_interfaces.srv import Step
+from scara_interfaces.srv import SetPayload, Step
 from scara_ros.core.arm.model import JOINT_NAMES
 from scara_ros.core.motion.joint_trajectory import ControllerSettings
 from scara_ros.core.outcome import ErrorCode, Outcome
 from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot, Ticket
 from scara_ros.core.owner.pacing import RealTimeMeter
+from scara_ros.core.physics.payload import NO_PAYLOAD, Payload
 from scara_ros.dds import LATCHED
 from scara_ros.ros.convert import stamp
 from scara_ros.ros.executor import Handover
@@ -39,24 +41,27 @@ ANSWER_TIMEOUT_SEC = 5.0  # wall s a service waits for the physics loop to apply
 class ArmInterface:
     """The topics, services and actions of ``arm`` on ``node``; see the module.
 
-    ``controller`` gives the trajectory controller's settings in force and ``clock_offset``
-    the node's clock minus the arm's simulated time (s).
+    ``urdf`` gives the robot description of the arm carrying a payload, ``controller`` the
+    trajectory controller's settings in force and ``clock_offset`` the node's clock minus the
+    arm's simulated time (s).
     """
 
     def __init__(
         self,
         node: Node,
         arm: ArmController,
-        urdf: str,
+        urdf: Callable[[Payload], str],
         controller: Callable[[], ControllerSettings],
         clock_offset: Callable[[], float],
     ) -> None:
-        self.node, self.arm = node, arm
+        self.node, self.arm, self.urdf = node, arm, urdf
         self.handover = Handover(node)  # the physics thread never logs itself
         self.reported = ""  # the failure last reported
         self.motion = MotionServer(node, arm)
         self.trajectories = TrajectoryController(node, arm, controller, clock_offset)
-        node.create_publisher(String, "robot_description", LATCHED).publish(String(data=urdf))
+        self.description_pub = node.create_publisher(String, "robot_description", LATCHED)
+        self.described = NO_PAYLOAD  # the payload of the description last published
+        self.description_pub.publish(String(data=urdf(NO_PAYLOAD)))
         self.state_pub = node.create_publisher(JointState, "joint_states", 10)
         self.states_listened = Listened(self.state_pub)
         self.state_bytes = SerializedJointState(JOINT_NAMES)
@@ -66,6 +71,7 @@ class ArmInterface:
         node.create_service(Trigger, "scara/reset", self.reset)
         node.create_service(SetBool, "scara/pause", self.pause)
         node.create_service(Step, "scara/step", self.step)
+        node.create_service(SetPayload, "scara/set_payload", self.set_payload)
 
     # --- the physics thread --------------------------------------------------------------
 
@@ -78,8 +84,8 @@ class ArmInterface:
         self.trajectories.publish_state(snapshot, stamp_ns)
 
     def status_due(self, snapshot: ArmSnapshot) -> bool:
-        """True if the arm's failure changed since the last report."""
-        return snapshot.failure != self.reported
+        """True if the arm's failure or payload changed since the last report."""
+        return snapshot.failure != self.reported or snapshot.payload != self.described
 
     def publish_status(self, snapshot: ArmSnapshot, meter: RealTimeMeter, target: float) -> None:
         """Report on the latched status topic: a failure, or how the simulation runs at
@@ -89,6 +95,9 @@ class ArmInterface:
             logger = self.node.get_logger()
             self.handover(lambda: logger.error(f"{failure}; holding the last finite state"))
         self.reported = failure
+        if snapshot.payload != self.described:
+            self.described = snapshot.payload
+            self.description_pub.publish(String(data=self.urdf(snapshot.payload)))
         values = {
             "simulated_time": f"{snapshot.time:.3f}",
             "real_time_factor": f"{meter.factor:.3f}",
@@ -96,6 +105,7 @@ class ArmInterface:
             "behind": f"{meter.behind:.3f}",
             "integrator": snapshot.integrator,
             "paused": str(snapshot.paused).lower(),
+            **payload_values(snapshot.payload, snapshot.payload_model),
         }
         if failure:
             level, message = DiagnosticStatus.ERROR, failure
@@ -136,9 +146,29 @@ class ArmInterface:
         response.sim_time = stamp(outcome.time)
         return response
 
+    def set_payload(
+        self, request: SetPayload.Request, response: SetPayload.Response
+    ) -> SetPayload.Response:
+        """Carry the payload asked for from the next physics step on, if within its bounds."""
+        com = request.center_of_mass
+        payload = Payload(request.mass, (com.x, com.y, com.z), request.inertia)
+        outcome = self.answer(self.arm.set_payload(payload))
+        response.success, response.message = outcome.success, outcome.reason
+        return response
+
     def answer(self, ticket: Ticket) -> Outcome:
         """The outcome of a command, or a failure if the physics loop does not answer."""
         return answer(self.arm, ticket)
+
+
+def payload_values(payload: Payload, payload_model: str) -> dict[str, str]:
+    """The status's key/values of the payload carried (SI units) and the law's model of it."""
+    return {
+        "payload_mass": f"{payload.mass:g}",
+        "payload_center_of_mass": " ".join(f"{x:g}" for x in payload.center_of_mass),
+        "payload_inertia": f"{payload.inertia:g}",
+        "payload_model": payload_model,
+    }
 
 
 def answer(arm: ArmController, ticket: Ticket) -> Outcome:

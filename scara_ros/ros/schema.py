@@ -11,6 +11,7 @@ from scara_ros.core.motion.limits import MOTION_PARAMS
 from scara_ros.core.params import ParamSpec, StringList
 from scara_ros.core.physics.computed_torque import CONTROL_PARAMS
 from scara_ros.core.physics.dynamics import DYNAMICS_PARAMS
+from scara_ros.core.physics.payload import PAYLOAD_PARAMS
 from scara_ros.core.physics.simulation import SIMULATION_PARAMS
 
 IK_SERVICE_PARAMS = model_params("ik.")
@@ -36,6 +37,7 @@ SIMULATOR_PARAMS = (
     model_params("ik.")  # for MoveToPose; velocity.* are the Jacobian node's
     + DYNAMICS_PARAMS
     + CONTROL_PARAMS
+    + PAYLOAD_PARAMS
     + SIMULATION_PARAMS
     + PUBLISH_PARAMS
     + MOTION_PARAMS

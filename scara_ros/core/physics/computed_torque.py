@@ -11,8 +11,9 @@ feed it; :meth:`JointSample.at_rest` (zero rate and acceleration) holds a positi
 The controller's model may differ from the arm's: ``control.payload_model`` says whether it
 includes an attached payload (``known``: the arm's own model) or keeps the nominal arm
 (``nominal``), so the law then runs with a model error. The loop holds the torque over each
-control step (zero-order hold) and steps the arm with a chosen stepper; :class:`SingleArmLoop` is the same loop for one arm in Python floats,
-the code a fleet runs compiled (:mod:`scara_ros.core.physics.compiled_loop`).
+control step (zero-order hold) and steps the arm with a chosen stepper;
+:class:`SingleArmLoop` is the same loop for one arm in Python floats, the code a fleet runs
+compiled (:mod:`scara_ros.core.physics.compiled_loop`).
 """
 
 from __future__ import annotations
