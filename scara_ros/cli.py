@@ -80,14 +80,35 @@ def add_move(sub: Any) -> None:
     )
 
 
+def add_payload(sub: Any) -> None:
+    parser = add_talking(sub, "payload", "attach a payload to the tool at once (MASS 0: release)")
+    parser.add_argument("mass", type=float, metavar="MASS", help="kg")
+    parser.add_argument(
+        "--com",
+        type=float,
+        nargs=3,
+        default=(0.0, 0.0, 0.0),
+        metavar=("X", "Y", "Z"),
+        help="centre of mass in the tool frame, m (default: the tool point)",
+    )
+    parser.add_argument(
+        "--inertia",
+        type=float,
+        default=0.0,
+        metavar="I",
+        help="kg m^2 about the axis through the centre of mass parallel to the tool axis",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="scara", description=DESCRIPTION)
     parser.add_argument(
         "--arm",
         default="",
         metavar="NAMESPACE",
-        help="the arm's namespace, for move and state (a fleet's cell1/arm2, or a simulator"
-        " started with -r __ns:=/NAMESPACE); the IK, FK and Jacobian services stay global",
+        help="the arm's namespace, for move, state and payload (a fleet's cell1/arm2, or a"
+        " simulator started with -r __ns:=/NAMESPACE); the IK, FK and Jacobian services stay"
+        " global",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     bringup = sub.add_parser("bringup", help="run the three nodes until Ctrl-C")
@@ -103,6 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_joints(add_talking(sub, "fk", "forward kinematics: joints to tool pose"))
     add_joints(add_talking(sub, "jacobian", "Jacobians at a joint configuration"))
     add_move(sub)
+    add_payload(sub)
     state = add_talking(sub, "state", "joint states and tool pose, live at 10 Hz")
     state.add_argument("--once", action="store_true", help="print one snapshot and exit")
     sub.add_parser("paper", help="the chapter's tables: scara_paper with the same arguments")

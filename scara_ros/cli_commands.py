@@ -22,7 +22,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
+from scara_interfaces.srv import ComputeJacobian, SetPayload, SolveFK, SolveIK
 from scara_ros.client import POLL_SEC, call_service, spin_until_done, wait_until
 from scara_ros.core.names import JOINT_NAMES, JOINT_UNITS
 from scara_ros.dds import use_scara_profile
@@ -216,6 +216,17 @@ def run_jacobian(args: argparse.Namespace) -> int:
         f" {response.manipulability:.6f} m^2, singular: {'yes' if response.singular else 'no'}"
     )
     emit(args, data, text)
+    return OK
+
+
+def run_payload(args: argparse.Namespace) -> int:
+    request = SetPayload.Request(mass=args.mass, inertia=args.inertia)
+    com = request.center_of_mass
+    com.x, com.y, com.z = args.com
+    with ros_session(args) as ros:
+        response = ros.call(SetPayload, arm_name(args, "scara/set_payload"), request)
+    refused(response)
+    emit(args, {"message": response.message}, response.message)
     return OK
 
 

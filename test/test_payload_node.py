@@ -15,6 +15,7 @@ from parameter_client import Parameters
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+from test_cli import scara
 
 from scara_interfaces.srv import SetPayload
 from scara_ros.core.params import config_path, load_params_file
@@ -159,6 +160,16 @@ def test_a_bad_payload_is_refused_naming_the_field_and_the_bound(arm, payload, m
     assert not answer.success and message in answer.message, answer.message
     assert arm.collect(0.2)[-1].effort[2] == pytest.approx(held, abs=1e-9)
     assert arm.status_values()["payload_mass"] == "0"
+
+
+def test_the_cli_attaches_and_refuses_a_payload(arm):
+    held = arm.collect(0.2)[-1].effort[2]
+    attached = scara("payload", "2", "--com", "0.15", "-0.05", "0.04", "--inertia", "0.01")
+    assert attached.returncode == 0, attached.stderr
+    assert "carrying 2 kg at (0.15, -0.05, 0.04) m" in attached.stdout
+    assert arm.collect(0.3)[-1].effort[2] - held == pytest.approx(-MASS * GRAVITY, abs=1e-6)
+    refused = scara("payload", "30")
+    assert refused.returncode == 1 and "payload.max_mass = 25 kg" in refused.stderr
 
 
 def test_the_payload_model_is_applied_live(arm, ros_client):
