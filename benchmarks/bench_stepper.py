@@ -180,9 +180,11 @@ def simulation_real_time_factor(
     model: ScaraDynamics, gains: ComputedTorqueGains, integrator: str
 ) -> float:
     """Simulated seconds per wall second of ``ArmSimulation.advance(STEPS_PER_MESSAGE)``
-    (energy guard included) with the settings of config/simulator.yaml and ``integrator``."""
-    simulator = load_params_file(config_path("simulator.yaml"))
-    settings = SimulationSettings.from_params(simulator)
+    (energy guard included) with the settings of config/simulator.yaml (and the payload's
+    of config/dynamics.yaml) and ``integrator``."""
+    files = ("simulator.yaml", "dynamics.yaml")
+    values = {k: v for name in files for k, v in load_params_file(config_path(name)).items()}
+    settings = SimulationSettings.from_params(values)
     settings = dataclasses.replace(settings, integrator=integrator)
     calls = 300
 

@@ -13,6 +13,7 @@ from test_controller import GAINS, LIMITS, SETTINGS, VALUES, goal, run
 from scara_ros.core.arm.model import load_model
 from scara_ros.core.owner.arm_controller import ArmController
 from scara_ros.core.owner.fleet_controller import FleetController
+from scara_ros.core.physics.compiled_loop import CompiledLoop, _compiled
 from scara_ros.core.physics.dynamics import (
     ScaraDynamics,
     bias_forces,
@@ -171,3 +172,13 @@ def test_a_fleet_arm_carries_its_payload_as_a_single_arm_does():
             np.testing.assert_array_equal(carrying.position, expected.position)
             np.testing.assert_array_equal(carrying.effort, expected.effort)
         assert empty.effort[2] != carrying.effort[2]
+
+
+def test_a_payload_reuses_the_fleets_compiled_loop():
+    loop = CompiledLoop.prepared(NOMINAL, GAINS, "rkam")
+    run_arms = _compiled()["_run_arms"]
+    compiled = len(run_arms.signatures)
+    carrying = NOMINAL.with_payload(HEAVY)
+    for models in ((carrying, NOMINAL), (carrying, carrying)):
+        loop.run(np.zeros((1, 1, 3, 4)), np.zeros((1, 4)), np.zeros((1, 4)), 1e-3, models)
+    assert len(run_arms.signatures) == compiled  # the same types: nothing compiled again

@@ -271,8 +271,9 @@ def scara_dynamics_terms(
 def offset_terms(
     model: Any, cos_sin: CosSin, q: Sequence[Scalar], qd: Sequence[Scalar]
 ) -> tuple[tuple[Scalar, Scalar], Terms]:
-    """The payload offset's coupling g = (k1 + k2, k2) (kg m^2), and its forces on t1, t12
-    and phi (absolute angles, N m: module docstring) as joint 1 and 2 shares and the yaw's."""
+    """The payload offset's coupling g = (k1 + k2, k2) (kg m^2), and its velocity and
+    gravity forces f1, f12, f_phi on the absolute angles (N m, module docstring) as
+    (f1 + f12, f12, f_phi): joint 1 takes all three, joint 2 the last two, joint 4 -f_phi."""
     c13, c23 = model.offset_coupling
     beta = model.offset_angle
     (cos13, sin13), (cos23, sin23) = cos_sin(q[1] - q[3] + beta), cos_sin(beta - q[3])
