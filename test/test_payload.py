@@ -4,10 +4,13 @@ carrying it at once, and the controller with and without it in its model (no DDS
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from test_controller import GAINS, LIMITS, SETTINGS, VALUES, goal, run
 
 from scara_ros.core.arm.model import load_model
@@ -182,3 +185,26 @@ def test_a_payload_reuses_the_fleets_compiled_loop():
     for models in ((carrying, NOMINAL), (carrying, carrying)):
         loop.run(np.zeros((1, 1, 3, 4)), np.zeros((1, 4)), np.zeros((1, 4)), 1e-3, models)
     assert len(run_arms.signatures) == compiled  # the same types: nothing compiled again
+
+
+numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1.0, 30.0))
+
+
+@settings(max_examples=300)
+@given(mass=numbers, x=numbers, y=numbers, z=numbers, inertia=numbers)
+def test_any_payload_is_accepted_within_the_bounds_or_refused_with_a_reason(
+    mass, x, y, z, inertia
+):
+    payload = Payload(mass, (x, y, z), inertia)
+    verdict = check_payload(payload, LIMITS_OF_PAYLOAD)
+    within = (
+        0.0 <= mass <= LIMITS_OF_PAYLOAD.max_mass
+        and 0.0 <= inertia <= LIMITS_OF_PAYLOAD.max_inertia
+        and math.sqrt(x * x + y * y + z * z) <= LIMITS_OF_PAYLOAD.max_offset
+    )  # False for any NaN
+    assert verdict.success == within, verdict.reason
+    if within:  # what is accepted is a rigid body: its mass matrix is positive definite
+        q = random_states(5, seed=6)[0]
+        assert (np.linalg.eigvalsh(mass_matrix(NOMINAL.with_payload(payload), q)) > 0.0).all()
+    else:
+        assert verdict.reason.startswith("payload refused: ")
