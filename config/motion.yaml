@@ -29,3 +29,21 @@
       # goal_tolerance of the target, else the goal aborts; the computed-torque loop's
       # slowest joint (omega 20 rad/s, critically damped) settles to 1e-3 of a step in 0.5 s.
       settle_time: 1.0
+    linear:
+      # m/s; assumed: the tool point's speed along a straight line (MoveLinear) at
+      # velocity_scaling 1; a pick-and-place cell's "straight down" runs slower than the
+      # joints allow. Where the joints would need more than joints.max_velocity or
+      # motion.max_acceleration, the whole line is slowed (one time scale), not refused.
+      max_speed: 1.0
+      # m/s^2; assumed: reaches max_speed from rest in 0.25 s plus the jerk ramps.
+      max_acceleration: 4.0
+      # m/s^3; assumed: ramps to max_acceleration in 0.1 s, as the joints' motion.max_jerk.
+      max_jerk: 40.0
+      # rad/s; assumed: the tool's yaw rate along a line at velocity_scaling 1 (yaw moves
+      # with the point; its acceleration and jerk are the point's in the same ratio).
+      max_yaw_rate: 3.0
+      # m; assumed: a line has arrived when the measured tool point is within 0.01 mm of the
+      # target (the computed-torque loop with the exact model settles there in ms).
+      position_tolerance: 1.0e-5
+      # rad; assumed: ... and the measured tool yaw within 1e-4 rad of the target yaw.
+      yaw_tolerance: 1.0e-4

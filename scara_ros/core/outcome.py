@@ -62,14 +62,15 @@ class Outcome(Verdict):
     """How a command or goal ended: ``code`` and ``reason`` ('' or what, and which limit).
 
     ``time`` (s) is the simulated time then and ``position`` (rad, rad, m, rad) where the arm
-    was; a goal adds the largest tracking error it saw (rad or m), a trajectory its late
-    waypoints.
+    was; a goal adds the largest tracking error it saw (rad or m) and, along a straight line,
+    the largest distance of the tool from it (m); a trajectory its late waypoints.
     """
 
     time: float
     position: tuple[float, ...]
     max_tracking_error: float = 0.0
     late: tuple = ()
+    max_path_deviation: float = 0.0
 
     @property
     def canceled(self) -> bool:

@@ -351,6 +351,25 @@ def solve_ik_pose(
     return Verdict(ErrorCode.INVALID_GOAL, reason)
 
 
+def elbow_branch(
+    model: ScaraModel,
+    point: Sequence[Scalar],
+    yaw: Scalar,
+    elbow: str,
+    seed: Sequence[Scalar],
+) -> tuple[Scalar, Scalar, Scalar, Scalar]:
+    """Joints (q1, q2, d3, q4) of the ``elbow`` branch ("right" or "left") for the tool point
+    (x, y, z) m with ``yaw`` rad, unchecked: no reach or limit test, for poses already
+    checked (a path). Floats for one pose, or (N,) arrays; ``seed`` (q1, q2, d3, q4) likewise.
+
+    q1 and q4 take the turn nearest the seed's, as in :func:`solve_ik`, by its geometric
+    method.
+    """
+    ops = FLOAT_PRIMITIVES if isinstance(point[0], float) else ARRAY_PRIMITIVES
+    target = _planar_target(ops, model, *point, yaw, seed)
+    return tuple(_branch(ops, model, target, elbow, "geometric"))
+
+
 def _broadcast(value: Any, shape: tuple[int, ...]) -> np.ndarray:
     """``value`` as a float array of ``shape`` by numpy broadcasting (cheap if no copy is due)."""
     array = np.asarray(value, dtype=float)
@@ -639,6 +658,43 @@ def tool_jacobian(model: ScaraModel, q: Any) -> np.ndarray:
     jacobian[..., :3, :] = _position_jacobian(model, q)
     jacobian[..., 5, 3] = np.exp(q[..., 3] / np.pi) / np.pi
     return jacobian
+
+
+def task_to_joint_rates(
+    model: ScaraModel, q: Sequence[Scalar], task: Sequence[Scalar]
+) -> tuple[Scalar, Scalar, Scalar, Scalar]:
+    """Joint rates J^-1 task of task rates (vx, vy, vz, wz) (m/s, rad/s, or their
+    derivatives) at joints q, by the exact inverse of the task Jacobian J; floats for one
+    pose or (N,) arrays per component. The planar block's determinant is l1 l2 sin q2: near
+    the elbow singularity the rates grow without bound (check the manipulability first)."""
+    ops = FLOAT_PRIMITIVES if isinstance(q[0], float) else ARRAY_PRIMITIVES
+    c1, s1, c12, s12 = _planar_cos_sin(ops, q)
+    vx, vy, vz, wz = task
+    determinant = model.l1 * model.l2 * ops.sin(q[1])
+    q1dot = (model.l2 * c12 * vx + model.l2 * s12 * vy) / determinant
+    q2dot = -((model.l1 * c1 + model.l2 * c12) * vx + (model.l1 * s1 + model.l2 * s12) * vy)
+    q2dot = q2dot / determinant
+    return q1dot, q2dot, -vz, q1dot + q2dot - wz
+
+
+def task_acceleration_bias(
+    model: ScaraModel, q: Sequence[Scalar], qdot: Sequence[Scalar]
+) -> tuple[Scalar, Scalar, Scalar, Scalar]:
+    """Jdot qdot of the task Jacobian (vx, vy, vz, wz) at joints q moving at qdot: the tool's
+    acceleration (m/s^2, rad/s^2) when the joints do not accelerate, so that qddot =
+    J^-1 (task acceleration - Jdot qdot). Floats or (N,) arrays per component."""
+    ops = FLOAT_PRIMITIVES if isinstance(q[0], float) else ARRAY_PRIMITIVES
+    c1, s1, c12, s12 = _planar_cos_sin(ops, q)
+    w1, w12 = qdot[0] * qdot[0], (qdot[0] + qdot[1]) * (qdot[0] + qdot[1])
+    ax = -model.l1 * c1 * w1 - model.l2 * c12 * w12
+    ay = -model.l1 * s1 * w1 - model.l2 * s12 * w12
+    return ax, ay, 0.0 * ax, 0.0 * ax
+
+
+def _planar_cos_sin(ops: Primitives, q: Sequence[Scalar]) -> tuple[Scalar, ...]:
+    """cos q1, sin q1, cos(q1 + q2), sin(q1 + q2)."""
+    q12 = q[0] + q[1]
+    return ops.cos(q[0]), ops.sin(q[0]), ops.cos(q12), ops.sin(q12)
 
 
 def direct_jacobian(model: ScaraModel, q: Any) -> np.ndarray:

@@ -1,10 +1,12 @@
-"""Joint limits for motion: the model's position and speed limits and ``motion.*`` (no ROS).
+"""Joint limits for motion: the model's position and speed limits and ``motion.*``, and the
+tool's limits of straight-line moves, ``linear.*`` (no ROS).
 
 Vectors are (q1, q2, d3, q4) in (rad, rad, m, rad); their rates are per s, s^2 and s^3.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -25,6 +27,38 @@ from scara_ros.core.params import (
 
 RUCKIG_MAX_DURATION = 7.6e3  # s: ruckig's numerical limit of a trajectory's duration
 
+
+LINEAR_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec(
+        "linear.max_speed",
+        "tool point speed limit of straight-line moves (m/s), > 0, times velocity_scaling",
+        minimum=0.0,
+    ),
+    ParamSpec(
+        "linear.max_acceleration",
+        "tool point acceleration limit of straight-line moves (m/s^2), > 0",
+        minimum=0.0,
+    ),
+    ParamSpec(
+        "linear.max_jerk", "tool point jerk limit of straight-line moves (m/s^3), > 0", minimum=0.0
+    ),
+    ParamSpec(
+        "linear.max_yaw_rate",
+        "tool yaw rate limit of straight-line moves (rad/s), > 0, times velocity_scaling",
+        minimum=0.0,
+    ),
+    ParamSpec(
+        "linear.position_tolerance",
+        "a straight-line move has arrived when the tool point is this close to the target"
+        " (m), > 0",
+        minimum=0.0,
+    ),
+    ParamSpec(
+        "linear.yaw_tolerance",
+        "... and the tool yaw this close to the target yaw (rad), > 0",
+        minimum=0.0,
+    ),
+)
 
 MOTION_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(
@@ -57,7 +91,33 @@ MOTION_PARAMS: tuple[ParamSpec, ...] = (
         minimum=0.0,
         maximum=RUCKIG_MAX_DURATION,
     ),
+    *LINEAR_PARAMS,
 )
+
+
+@dataclass(frozen=True)
+class LinearLimits:
+    """The tool's limits along a straight-line move (``linear.*``), each finite and > 0:
+    speed (m/s), acceleration (m/s^2), jerk (m/s^3), yaw rate (rad/s), and the arrival
+    tolerances of the tool point (m) and yaw (rad)."""
+
+    max_speed: float
+    max_acceleration: float
+    max_jerk: float
+    max_yaw_rate: float
+    position_tolerance: float
+    yaw_tolerance: float
+
+    def __post_init__(self) -> None:
+        for field in dataclasses.fields(self):
+            _check_positive(f"linear.{field.name}", getattr(self, field.name))
+
+    @classmethod
+    def from_checked(cls, checked: Mapping[str, Any]) -> LinearLimits:
+        """From checked dotted values (``LINEAR_PARAMS``)."""
+        names = (spec.name for spec in LINEAR_PARAMS)
+        return cls(**{name.removeprefix("linear."): checked[name] for name in names})
+
 
 _LIMIT_PARAMS = {
     "max_acceleration": "motion.max_acceleration",
@@ -76,7 +136,8 @@ class MotionLimits:
     ``max_acceleration`` (rad/s^2, rad/s^2, m/s^2, rad/s^2) and ``max_jerk`` (per s^3) are
     read-only float arrays of shape (4,); ``goal_tolerance`` (rad or m),
     ``velocity_command_timeout`` (s), ``max_duration`` (s, at most ruckig's 7.6e3 s) and
-    ``settle_time`` (s) are > 0. Construction raises :class:`ConfigError`.
+    ``settle_time`` (s) are > 0; ``linear`` the tool's limits of straight-line moves.
+    Construction raises :class:`ConfigError`.
     """
 
     model: ScaraModel
@@ -86,6 +147,7 @@ class MotionLimits:
     velocity_command_timeout: float
     max_duration: float
     settle_time: float
+    linear: LinearLimits
 
     def __post_init__(self) -> None:
         for field in ("max_acceleration", "max_jerk"):
@@ -103,7 +165,8 @@ class MotionLimits:
     def from_params(cls, values: Mapping[str, Any], model: ScaraModel) -> MotionLimits:
         """Build from dotted parameter values (``MOTION_PARAMS``); raise ConfigError if bad."""
         checked = check_params(MOTION_PARAMS, values)
-        return cls(model, **{field: checked[name] for field, name in _LIMIT_PARAMS.items()})
+        fields = {field: checked[name] for field, name in _LIMIT_PARAMS.items()}
+        return cls(model, **fields, linear=LinearLimits.from_checked(checked))
 
     @property
     def lower(self) -> np.ndarray:

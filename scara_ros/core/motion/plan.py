@@ -86,7 +86,7 @@ class Plan:
     def sample_many(self, times: Any) -> JointSample:
         """The planned states at an array (...) of plan times (s), shape (..., 4), vectorised."""
         times = np.clip(np.asarray(times, dtype=float), 0.0, self.duration)
-        return _evaluate(self._pieces, times)
+        return evaluate_pieces(self._pieces, times)
 
     def active_joint(self, t: float) -> int:
         """1-4: the only joint moving at plan time ``t`` (s, sequential); -1: any may move."""
@@ -115,7 +115,7 @@ def _segment_pieces(segment: Segment) -> np.ndarray:
     moving = range(DOFS) if segment.active_joint == ALL_JOINTS else [segment.active_joint - 1]
     pieces = np.array(
         [
-            _profile_pieces(profiles[j]) if j in moving else _rest_pieces(segment.final[j])
+            profile_pieces(profiles[j]) if j in moving else rest_pieces(segment.final[j])
             for j in range(DOFS)
         ]
     ).transpose(1, 0, 2)
@@ -123,8 +123,9 @@ def _segment_pieces(segment: Segment) -> np.ndarray:
     return pieces
 
 
-def _profile_pieces(profile: Any) -> list[list[float]]:
-    """Start (s), p, v, a, j of one joint's ruckig profile: 2 braking, 7 phases, then hold."""
+def profile_pieces(profile: Any) -> list[list[float]]:
+    """Start (s), p, v, a, j of one coordinate's ruckig profile: 2 braking, 7 phases, then
+    hold."""
     brake = profile.brake
     phase_starts = np.cumsum([brake.duration, *profile.t]).tolist()
     return [
@@ -136,17 +137,19 @@ def _profile_pieces(profile: Any) -> list[list[float]]:
     ]
 
 
-def _rest_pieces(position: float) -> list[list[float]]:
+def rest_pieces(position: float) -> list[list[float]]:
     """Start (s), p, v, a, j of a joint resting at ``position``, in the layout above."""
     return [[0.0] * 10, [position] * 10, [0.0] * 10, [0.0] * 10, [0.0] * 10]
 
 
-def _evaluate(pieces: np.ndarray, times: np.ndarray) -> JointSample:
-    """States (..., 4) at plan times (...) (s) from constant-jerk pieces (5, 4, K)."""
+def evaluate_pieces(pieces: np.ndarray, times: np.ndarray) -> JointSample:
+    """States (..., D) at plan times (...) (s) from constant-jerk pieces (5, D, K) of D
+    coordinates (the joints, or a path's one)."""
     starts, position, velocity, acceleration, jerk = pieces
+    dofs = len(starts)
     flat = times.ravel()
     piece = np.stack([np.searchsorted(row, flat, side="right") - 1 for row in starts], -1)
-    joint = np.arange(DOFS)
+    joint = np.arange(dofs)
     tau = flat[:, None] - starts[joint, piece]
     p, v, a, j = (x[joint, piece] for x in (position, velocity, acceleration, jerk))
     state = np.stack(
@@ -156,7 +159,7 @@ def _evaluate(pieces: np.ndarray, times: np.ndarray) -> JointSample:
             a + tau * j,
         ]
     )
-    return JointSample(*state.reshape(3, *times.shape, DOFS))
+    return JointSample(*state.reshape(3, *times.shape, dofs))
 
 
 @dataclass(frozen=True)

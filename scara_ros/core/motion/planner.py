@@ -484,6 +484,11 @@ class Planner:
         params.minimum_duration = minimum_duration
         return self._calculate(params, start.position)
 
+    def brake(self, current: JointSample) -> Plan:
+        """A plan from the moving ``current`` to rest as fast as the limits allow;
+        RefusedError if the arm cannot stop within its joint limits."""
+        return Plan((self._stop(checked_state("current ", current)),))
+
     def _stop(self, start: RuckigState) -> Segment:
         """Segment at t = 0 that brings every joint to rest as fast as its limits allow."""
         set_current(self._stop_input, start)

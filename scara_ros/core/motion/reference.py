@@ -1,9 +1,10 @@
-"""What the simulated arm tracks: a held position, a planned trajectory, or joint velocities.
+"""What the simulated arm tracks: a held position, a planned trajectory (a joint plan, a
+JTC spline or a straight line), or joint velocities.
 
 :class:`MotionSource` is the reference input of a simulated arm's ``advance``: called at
 every physics step with the simulated time, it returns (position, velocity, acceleration).
 Replanning starts from :meth:`MotionSource.current`, the reference now, so a new goal
-continues the motion smoothly.
+continues the motion smoothly. A straight line brakes along itself.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from scara_ros.core.motion.linear_path import LinearPath
 from scara_ros.core.motion.plan import Plan
 from scara_ros.core.motion.velocity_follower import VelocityFollower
 from scara_ros.core.sample import JointSample
@@ -30,16 +32,17 @@ class MotionSource:
 
     def hold(self, position: Sequence[float]) -> None:
         """Stand still at ``position`` (rad, rad, m, rad)."""
-        self.plan: Plan | None = None
+        self.plan: Plan | LinearPath | None = None
         self.following = False
         self.held = JointSample.at_rest(position)
         self.last = self.held
-        self.max_error = 0.0
+        self.elapsed = 0.0  # plan time (s) of the last sample
+        self.max_error = self.max_deviation = 0.0
 
-    def follow_plan(self, plan: Plan, start_time: float) -> None:
+    def follow_plan(self, plan: Plan | LinearPath, start_time: float) -> None:
         """Track ``plan`` from simulated time ``start_time`` (s), then hold its end."""
         self.plan, self.start_time, self.following = plan, start_time, False
-        self.max_error = 0.0
+        self.max_error = self.max_deviation = 0.0
 
     def follow_velocity(self, qdot: Sequence[float]) -> str:
         """Track joint velocities from the current reference on; '' or why refused."""
@@ -56,8 +59,12 @@ class MotionSource:
             follower.reset(self.last)
 
     def brake(self) -> None:
-        """Come to rest as fast as the limits allow, from the current reference."""
-        self.follow_velocity(ZERO)
+        """Come to rest as fast as the limits allow, from the current reference: along the
+        line if it follows one, else each joint within its limits."""
+        if isinstance(self.plan, LinearPath):
+            self.plan = self.plan.braked(self.elapsed)
+        else:
+            self.follow_velocity(ZERO)
 
     @property
     def active(self) -> bool:
@@ -66,6 +73,9 @@ class MotionSource:
 
     @property
     def at_rest(self) -> bool:
+        """No plan runs, and the velocity follower, if it follows, has stopped."""
+        if self.plan is not None:
+            return False
         return not self.following or bool(np.all(np.abs(self.last.velocity) < REST_SPEED))
 
     def current(self) -> JointSample:
@@ -73,15 +83,20 @@ class MotionSource:
         return self.last
 
     def observe(self, position: Sequence[float]) -> None:
-        """Record how far the arm at ``position`` is from the last reference."""
+        """Record how far the arm at ``position`` is from the last reference, and its tool
+        from the line if it follows one (m)."""
         error = float(np.max(np.abs(np.asarray(position) - self.last.position)))
         self.max_error = max(self.max_error, error)
+        if isinstance(self.plan, LinearPath):
+            deviation = self.plan.deviation(self.elapsed, position)
+            self.max_deviation = max(self.max_deviation, deviation)
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The reference at simulated time ``t`` (s); advances the follower by one step."""
         if self.plan is not None:
-            self.last = self.plan.sample(t - self.start_time)
-            if t - self.start_time >= self.plan.duration:
+            self.elapsed = t - self.start_time
+            self.last = self.plan.sample(self.elapsed)
+            if self.elapsed >= self.plan.duration:
                 self.held, self.plan = JointSample.at_rest(self.plan.final), None
         elif self.following:
             self.last = self.follower.step()

@@ -36,6 +36,8 @@ import numpy as np
 
 from scara_ros.core.motion.joint_trajectory import SplineTrajectory, Tolerances, TrajectoryGoal
 from scara_ros.core.motion.limits import MotionLimits
+from scara_ros.core.motion.linear_move import LinearGoal
+from scara_ros.core.motion.linear_path import LinearPath
 from scara_ros.core.motion.plan import Plan, PlanResult
 from scara_ros.core.motion.planner import plan_move, planner_for
 from scara_ros.core.motion.reference import MotionSource
@@ -128,6 +130,13 @@ class MoveGoal:
     mode: str
     scaling: float
 
+    def plan_from(self, limits: MotionLimits, current: JointSample) -> PlanResult:
+        return plan_move(limits, current, self.target, self.mode, self.scaling)
+
+    def joint_tolerance(self, limits: MotionLimits) -> np.ndarray:
+        """(4,) how close each joint must come to the target (rad or m)."""
+        return np.full(4, limits.goal_tolerance)
+
 
 @dataclass(frozen=True, eq=False)
 class Planned:
@@ -167,7 +176,7 @@ class ArmSnapshot:
     paused: bool
     failure: str
     goal: GoalFeedback | None
-    plan: tuple[Plan | SplineTrajectory, float] | None  # the reference's plan and its start
+    plan: tuple[Plan | SplineTrajectory | LinearPath, float] | None  # the reference's, its start
 
     @property
     def stopped(self) -> str:
@@ -197,7 +206,7 @@ class _ActiveGoal:
     the arm may take to come within them (s; inf: no limit)."""
 
     ticket: Ticket
-    plan: Plan | SplineTrajectory
+    plan: Plan | SplineTrajectory | LinearPath
     start_time: float
     path: Tolerances | None
     goal: Tolerances
@@ -234,7 +243,7 @@ class ArmController:
 
     # --- commands: any thread ------------------------------------------------------------
 
-    def start_goal(self, goal: MoveGoal, planned: Planned | None = None) -> Ticket:
+    def start_goal(self, goal: MoveGoal | LinearGoal, planned: Planned | None = None) -> Ticket:
         """Move to ``goal`` (preempting the active goal); the ticket ends with the goal."""
         return self._submit(self._start_goal, goal, planned)
 
@@ -440,15 +449,19 @@ class ArmController:
 
     def _end_goal(self, code: ErrorCode, reason: str) -> None:
         active, self._active = self._active, None
-        active.ticket._complete(self._outcome(code, reason, self.motion.max_error))
+        motion = self.motion
+        outcome = self._outcome(code, reason, motion.max_error, deviation=motion.max_deviation)
+        active.ticket._complete(outcome)
 
     def _preempt(self, by: str) -> None:
         if self._active is not None:
             self._end_goal(ErrorCode.PREEMPTED, f"preempted by {by}")
 
-    def _outcome(self, code: ErrorCode, reason: str, error: float = 0.0, late=()) -> Outcome:
+    def _outcome(
+        self, code: ErrorCode, reason: str, error: float = 0.0, late=(), deviation: float = 0.0
+    ) -> Outcome:
         position = tuple(self.simulation.state[0])
-        return Outcome(code, reason, self.simulation.time, position, error, late)
+        return Outcome(code, reason, self.simulation.time, position, error, late, deviation)
 
     def _refusal(self) -> Outcome | None:
         """The outcome of any motion command while the simulation is stopped."""
@@ -457,7 +470,7 @@ class ArmController:
 
     # --- what each command does (the physics loop) ---------------------------------------
 
-    def _start_goal(self, ticket: Ticket, goal: MoveGoal, planned: Planned | None):
+    def _start_goal(self, ticket: Ticket, goal: MoveGoal | LinearGoal, planned: Planned | None):
         refusal = self._refusal()
         if refusal:
             return refusal
@@ -465,12 +478,11 @@ class ArmController:
         if planned is not None and planned.start is current:
             result = planned.result
         else:
-            result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
+            result = goal.plan_from(self.limits, current)
         if not result.success:
             return self._outcome(result.code, f"could not be planned: {result.reason}")
         limits = self.limits
-        position = np.full(4, limits.goal_tolerance)
-        goal_tolerance = Tolerances(position, np.full(4, math.inf))
+        goal_tolerance = Tolerances(goal.joint_tolerance(limits), np.full(4, math.inf))
         self._start(
             ticket,
             result.plan,
@@ -495,7 +507,7 @@ class ArmController:
     def _start(
         self,
         ticket: Ticket,
-        plan: Plan | SplineTrajectory,
+        plan: Plan | SplineTrajectory | LinearPath,
         delay: float,
         path: Tolerances | None,
         goal: Tolerances,
