@@ -1,6 +1,8 @@
 """Motion interfaces of the joint simulator: ruckig trajectories as actions and topics.
 
-Actions ``scara/move_joints`` (MoveJoints) and ``scara/move_to_pose`` (MoveToPose), topics
+Actions ``scara/move_joints`` (MoveJoints), ``scara/move_to_pose`` (MoveToPose) and
+``scara/move_linear`` (MoveLinear: the tool along a straight line, checked as a whole on
+arrival; feedback and result in tool space), topics
 ``scara/joint_trajectory`` (JointTrajectory, executed point after point) and
 ``scara/joint_velocity_cmd`` (JointState velocities, followed with ruckig's velocity
 interface). One motion runs at a time: a new goal or command preempts the running goal,
@@ -19,6 +21,7 @@ from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+from geometry_msgs.msg import Pose
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -26,10 +29,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from scara_interfaces.action import MoveJoints, MoveToPose
-from scara_ros.core.arm.model import JOINT_NAMES
+from scara_interfaces.action import MoveJoints, MoveLinear, MoveToPose
+from scara_ros.core.arm.kinematics import forward, tool_quaternion, wrap_angle
+from scara_ros.core.arm.model import JOINT_NAMES, ScaraModel
 from scara_ros.core.motion.limits import effective_velocity_scaling
-from scara_ros.core.motion.planner import MODES, plan_move, plan_waypoints
+from scara_ros.core.motion.linear_move import LinearGoal, linear_goal
+from scara_ros.core.motion.linear_path import LinearPath
+from scara_ros.core.motion.planner import MODES, plan_waypoints
 from scara_ros.core.outcome import ErrorCode, Outcome, Verdict
 from scara_ros.core.owner.arm_controller import (
     ArmController,
@@ -56,12 +62,16 @@ class MotionServer:
         self.handover = Handover(node)  # logs of the physics thread's callbacks
         self.planning = ThreadPoolExecutor(1, thread_name_prefix="planning")  # trajectories
         group = ReentrantCallbackGroup()
-        for action, name in ((MoveJoints, "move_joints"), (MoveToPose, "move_to_pose")):
+        for action, name, execute in (
+            (MoveJoints, "move_joints", self.execute),
+            (MoveToPose, "move_to_pose", self.execute),
+            (MoveLinear, "move_linear", self.execute_linear),
+        ):
             ActionServer(
                 node,
                 action,
                 f"scara/{name}",
-                execute_callback=self.execute,
+                execute_callback=execute,
                 goal_callback=self.check_goal,
                 handle_accepted_callback=self.start,
                 cancel_callback=lambda _: CancelResponse.ACCEPT,
@@ -72,10 +82,13 @@ class MotionServer:
 
     # --- goals -------------------------------------------------------------------------------
 
-    def goal_of(self, request, snapshot: ArmSnapshot) -> MoveGoal | Verdict:
-        """The joint target of a MoveJoints or MoveToPose request, or its refusal."""
+    def goal_of(self, request, snapshot: ArmSnapshot) -> MoveGoal | LinearGoal | Verdict:
+        """The goal of a MoveJoints, MoveToPose or MoveLinear request, or its refusal."""
         if snapshot.stopped:
             return Verdict(ErrorCode.STOPPED, snapshot.stopped)
+        if isinstance(request, MoveLinear.Goal):
+            point = request.position
+            return linear_goal((point.x, point.y, point.z), request.yaw, request.velocity_scaling)
         mode = request.mode or MODES[0]
         if mode not in MODES:
             return _invalid(f"unknown mode {request.mode!r}, expected one of {', '.join(MODES)}")
@@ -97,7 +110,7 @@ class MotionServer:
         goal = self.goal_of(request, snapshot)
         if not isinstance(goal, Verdict):
             current = snapshot.reference
-            result = plan_move(snapshot.limits, current, goal.target, goal.mode, goal.scaling)
+            result = goal.plan_from(snapshot.limits, current)
             if result.success:
                 self.checked.keep(request, (goal, Planned(result, current)))
                 return GoalResponse.ACCEPT
@@ -126,6 +139,40 @@ class MotionServer:
         return _result(
             handle, outcome.success, outcome.reason, outcome.position, outcome.max_tracking_error
         )
+
+    def execute_linear(self, handle: ServerGoalHandle) -> MoveLinear.Result:
+        """Publish tool-space feedback until the line's goal ends; its result: the pose
+        error at the end, the largest distance of the tool from the line."""
+        outcome = self.accepted.execute(handle, lambda: FEEDBACK_PERIOD_SEC, self.linear_feedback)
+        if outcome is None:
+            return MoveLinear.Result(success=False, message="the simulator is shutting down")
+        request = handle.request
+        point, yaw = forward(self.arm.snapshot.limits.model, outcome.position)
+        target = np.array([request.position.x, request.position.y, request.position.z])
+        return MoveLinear.Result(
+            success=outcome.success,
+            message=outcome.reason,
+            final_positions=list(outcome.position),
+            position_error=float(np.linalg.norm(point - target)),
+            yaw_error=abs(float(wrap_angle(request.yaw - yaw))),
+            max_path_deviation=outcome.max_path_deviation,
+        )
+
+    def linear_feedback(self, handle: ServerGoalHandle, ticket: Ticket) -> None:
+        """Progress and distance to go of the reference along the line; the tool pose by FK
+        of the simulated joints."""
+        snapshot = self.arm.snapshot
+        feedback = snapshot.goal
+        if feedback is None or feedback.ticket is not ticket:
+            return
+        progress, to_go = 1.0, 0.0
+        if snapshot.plan is not None and isinstance(snapshot.plan[0], LinearPath):
+            path, start = snapshot.plan
+            progress = path.fraction(snapshot.time - start)
+            to_go = path.distance_to_go(snapshot.time - start)
+        message = MoveLinear.Feedback(progress=progress, distance_to_go=to_go)
+        message.tool_pose = tool_pose(snapshot.limits.model, feedback.actual)
+        handle.publish_feedback(message)
 
     def publish_feedback(self, handle: ServerGoalHandle, ticket: Ticket) -> None:
         feedback = self.arm.snapshot.goal
@@ -217,6 +264,17 @@ class MotionServer:
         self.node.get_logger().warn(
             f"joint_velocity_cmd refused: {reason}", throttle_duration_sec=1.0
         )
+
+
+def tool_pose(model: ScaraModel, q: Sequence[float]) -> Pose:
+    """The tool pose of joints ``q`` by FK: position (m) and the tool frame's rotation
+    Rz(yaw) Rx(pi) (as the Jacobian node's pose)."""
+    point, yaw = forward(model, q)
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = point.tolist()
+    x, y, z, w = tool_quaternion(yaw).tolist()
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = x, y, z, w
+    return pose
 
 
 def _late_summary(late: tuple, count: int) -> str:
