@@ -78,6 +78,14 @@ def add_move(sub: Any) -> None:
     parser.add_argument(
         "--scaling", type=scaling, default=1.0, metavar="S", help="velocity scaling in (0, 1]"
     )
+    parser.add_argument(
+        "--linear",
+        action="store_true",
+        help="with --pose: the tool along the straight line to it (scara/move_linear), yaw"
+        " with it, on the arm's elbow (--elbow and --mode do not apply); exit 0 arrived, 1"
+        " rejected (the reason names the point and the limit) or aborted, 130 Ctrl-C (the"
+        " arm brakes along the line)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -123,7 +131,10 @@ def main(argv: list[str] | None = None) -> int:
         entry_points.start("scara_panel", ["scara panel", *argv[1:]])
         return OK
     try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command == "move" and args.linear and args.pose is None:
+            parser.error("move --linear needs --pose X Y Z (a straight line to a tool pose)")
     except SystemExit as exit_:
         return USAGE if exit_.code else OK
     from scara_ros import cli_commands as commands

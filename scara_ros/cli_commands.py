@@ -229,9 +229,13 @@ def arm_name(args: argparse.Namespace, name: str) -> str:
 
 
 def move_goal(args: argparse.Namespace) -> tuple[Any, str, Any]:
-    """(action type, action name, goal) for --joints or --pose."""
-    from scara_interfaces.action import MoveJoints, MoveToPose
+    """(action type, action name, goal) for --joints, --pose or --pose with --linear."""
+    from scara_interfaces.action import MoveJoints, MoveLinear, MoveToPose
 
+    if args.linear:
+        goal = MoveLinear.Goal(yaw=args.yaw, velocity_scaling=args.scaling)
+        goal.position.x, goal.position.y, goal.position.z = args.pose
+        return MoveLinear, arm_name(args, "scara/move_linear"), goal
     common = {"mode": args.mode, "velocity_scaling": args.scaling}
     if args.joints is not None:
         goal = MoveJoints.Goal(positions=args.joints, **common)
@@ -241,8 +245,10 @@ def move_goal(args: argparse.Namespace) -> tuple[Any, str, Any]:
     return MoveToPose, arm_name(args, "scara/move_to_pose"), goal
 
 
-def rejection_reason(args: argparse.Namespace) -> str:
-    """Why the default arm model would refuse these joint targets, if it would."""
+def rejection_reason(args: argparse.Namespace, ros: Ros) -> str:
+    """Why the default arm model would refuse these joint targets or this line, if it would."""
+    if args.linear:
+        return line_rejection_reason(args, ros)
     if args.joints is None or len(args.joints) != len(JOINT_NAMES):
         return ""
     from scara_ros.core.arm.model import joint_vector_error, load_model
@@ -251,10 +257,30 @@ def rejection_reason(args: argparse.Namespace) -> str:
     return f": {reason}" if reason else ""
 
 
+def line_rejection_reason(args: argparse.Namespace, ros: Ros) -> str:
+    """Why the line from the arm's latest joint state would be refused under the default
+    configuration (the simulator logs its own reason), if it would."""
+    from scara_ros.core.motion.limits import load_motion_limits
+    from scara_ros.core.motion.linear_move import linear_goal, plan_linear
+    from scara_ros.core.outcome import Verdict
+    from scara_ros.core.sample import JointSample
+
+    latest = joint_states(ros, arm_name(args, "joint_states"), ros.timeout)
+    if not latest:
+        return ""
+    goal = linear_goal(args.pose, args.yaw, args.scaling)
+    start = JointSample.at_rest(latest[-1].position[:4])
+    result = goal if isinstance(goal, Verdict) else plan_linear(load_motion_limits(), start, goal)
+    return "" if result.success else f": {result.reason}"
+
+
 def progress_bar(feedback: Any) -> str:
     done = round(BAR_WIDTH * min(max(feedback.progress, 0.0), 1.0))
-    joint = "all joints" if feedback.active_joint < 0 else f"joint{feedback.active_joint}"
-    return f"\r[{'#' * done}{'.' * (BAR_WIDTH - done)}] {feedback.progress:6.1%}  {joint:10}"
+    if hasattr(feedback, "distance_to_go"):  # a line
+        where = f"{1000.0 * feedback.distance_to_go:.1f} mm to go"
+    else:
+        where = "all joints" if feedback.active_joint < 0 else f"joint{feedback.active_joint}"
+    return f"\r[{'#' * done}{'.' * (BAR_WIDTH - done)}] {feedback.progress:6.1%}  {where:16}"
 
 
 class GoalWatch:
@@ -331,13 +357,22 @@ def report_result(args: argparse.Namespace, response: Any) -> int:
         "status": status.get(response.status, f"status {response.status}"),
         "message": result.message,
         "final_positions": list(result.final_positions),
-        "max_tracking_error": result.max_tracking_error,
     }
     text = (
         f"goal {data['status']}{': ' + result.message if result.message else ''}\n"
         f"final position:\n{joint_lines(result.final_positions)}\n"
-        f"max tracking error {result.max_tracking_error:.6f} rad or m"
     )
+    if args.linear:
+        for field in ("position_error", "yaw_error", "max_path_deviation"):
+            data[field] = getattr(result, field)
+        text += (
+            f"pose error {1000.0 * result.position_error:.4f} mm, yaw"
+            f" {result.yaw_error:.2e} rad; largest distance from the line"
+            f" {1000.0 * result.max_path_deviation:.4f} mm"
+        )
+    else:
+        data["max_tracking_error"] = result.max_tracking_error
+        text += f"max tracking error {result.max_tracking_error:.6f} rad or m"
     emit(args, data, text)
     return OK if data["success"] else FAILED
 
@@ -356,7 +391,7 @@ def run_move(args: argparse.Namespace) -> int:
             if not spin_until_done(ros.executor, sent, ros.timeout):
                 raise CliError(f"{name} did not answer the goal within {ros.timeout:g} s", NO_NODE)
             if not sent.result().accepted:
-                raise CliError(f"{name} rejected the goal{rejection_reason(args)}")
+                raise CliError(f"{name} rejected the goal{rejection_reason(args, ros)}")
             try:
                 response = wait_for_result(ros, client, sent.result(), watch, interrupted)
             finally:
@@ -398,21 +433,28 @@ def state_table(data: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def run_state(args: argparse.Namespace) -> int:
+def joint_states(ros: Ros, topic: str, timeout: float) -> list[JointState]:
+    """The joint states of ``topic`` as they come (a live list), once the first has come
+    within ``timeout`` s; empty if none came."""
     from sensor_msgs.msg import JointState
 
+    latest: list[JointState] = []
+    ros.node.create_subscription(JointState, topic, latest.append, 10)
+    deadline = time.monotonic() + timeout
+    while not latest and time.monotonic() <= deadline:
+        ros.spin_once()
+    return latest
+
+
+def run_state(args: argparse.Namespace) -> int:
     from scara_ros.core.arm.model import load_model
 
     model = load_model()
-    latest: list[JointState] = []
     with ros_session(args) as ros:
         topic = arm_name(args, "joint_states")
-        ros.node.create_subscription(JointState, topic, latest.append, 10)
-        deadline = time.monotonic() + args.timeout
-        while not latest:
-            if time.monotonic() > deadline:
-                raise CliError(f"no {topic} within {args.timeout:g} s: {HINT}", NO_NODE)
-            ros.spin_once()
+        latest = joint_states(ros, topic, args.timeout)
+        if not latest:
+            raise CliError(f"no {topic} within {args.timeout:g} s: {HINT}", NO_NODE)
         if args.once:
             show_state(args, state_data(latest[-1], model), 0)
             return OK

@@ -16,6 +16,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from conftest import BIN, NodeProcess, start_node
+from std_srvs.srv import Trigger
 
 from scara_ros import cli_commands
 from scara_ros.cli import DEFAULT_TIMEOUT_SEC, main
@@ -245,6 +246,34 @@ def test_a_rejected_goal_exits_1_and_says_so():
     assert "rejected" in result.stderr and "joint2" in result.stderr
 
 
+def reset_arm(ros_client) -> None:
+    assert ros_client.call(Trigger, "/scara/reset", Trigger.Request(), timeout=15.0).success
+
+
+def test_move_linear_runs_the_tool_along_the_line_to_the_pose(ros_client):
+    reset_arm(ros_client)
+    target, yaw = [0.7, 0.55, 0.7], 0.4
+    pose = ["--pose", *map(str, target), "--yaw", str(yaw), "--linear", "--json"]
+    result = scara("move", *pose, "--timeout", DISCOVERY)
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["success"] and data["status"] == "succeeded"
+    linear = load_params_file(config_path("motion.yaml"))
+    assert data["position_error"] < linear["linear.position_tolerance"]
+    assert data["yaw_error"] < linear["linear.yaw_tolerance"]
+    assert 0.0 < data["max_path_deviation"] < 2e-4
+    position, _ = forward(MODEL, np.array(data["final_positions"]))
+    np.testing.assert_allclose(position, target, atol=linear["linear.position_tolerance"])
+
+
+def test_a_line_near_the_base_is_rejected_naming_the_point_and_the_limit(ros_client):
+    reset_arm(ros_client)
+    result = scara("move", "--pose", "-0.7", "-0.1", "0.7", "--linear", "--timeout", DISCOVERY)
+    assert result.returncode == 1
+    assert "rejected" in result.stderr and "the line passes (" in result.stderr
+    assert "joint2" in result.stderr and "upper limit" in result.stderr
+
+
 def test_state_once_json_has_the_joints_and_the_tool_pose():
     result = scara("state", "--once", "--json", "--timeout", DISCOVERY)
     assert result.returncode == 0, result.stderr
@@ -278,7 +307,12 @@ def test_paper_passes_its_arguments_on(capsys):
 
 @pytest.mark.parametrize(
     "argv",
-    [["fk", "0", "0.5"], ["move", "--joints", "0", "0", "0", "0", "--scaling", "2"], ["wave"]],
+    [
+        ["fk", "0", "0.5"],
+        ["move", "--joints", "0", "0", "0", "0", "--scaling", "2"],
+        ["move", "--joints", "0", "0", "0", "0", "--linear"],
+        ["wave"],
+    ],
 )
 def test_usage_errors_exit_2(argv, capsys):
     assert main(argv) == 2
