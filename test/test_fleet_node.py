@@ -11,13 +11,16 @@ import pytest
 from conftest import BIN, start_node
 from control_msgs.action import FollowJointTrajectory
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Point
 from rclpy.action import ActionClient
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from test_cli import printed_joints, scara
 
-from scara_interfaces.action import MoveJoints
+from scara_interfaces.action import MoveJoints, MoveLinear
 from scara_ros.client import spin_until_done
+from scara_ros.core.arm.kinematics import forward
+from scara_ros.core.arm.model import load_model
 from scara_ros.core.params import config_path, load_params_file
 from scara_ros.dds import LATCHED
 
@@ -26,6 +29,7 @@ pytestmark = pytest.mark.ros
 ARMS = [f"cell{1 + i // 5}/arm{1 + i % 5}" for i in range(10)]  # cell1/arm1 .. cell2/arm5
 HOME = load_params_file(config_path("simulator.yaml"))["initial_positions"]
 OWN_HOME = [0.5, 0.3, 0.05, 0.2]  # cell2/arm2's own initial positions
+MODEL = load_model()
 TOLERANCE = load_params_file(config_path("motion.yaml"))["motion.goal_tolerance"]
 
 
@@ -128,6 +132,33 @@ def test_two_arms_move_at_once_each_to_its_own_target(arms):
     arms.wait(0.2)
     for arm, target in targets.items():
         np.testing.assert_allclose(arms.position(arm), target, atol=TOLERANCE, err_msg=arm)
+
+
+def test_an_arm_of_the_fleet_runs_a_straight_line(arms, ros_client):
+    arm = "cell2/arm4"
+    assert ros_client.call(Trigger, f"/{arm}/scara/reset", Trigger.Request()).success
+    arms.wait(0.3)
+    others = {other: arms.position(other) for other in ARMS if other != arm}
+    start, _ = forward(MODEL, arms.position(arm))
+    end = start + np.array([-0.3, 0.3, -0.1])
+    client = ActionClient(ros_client.node, MoveLinear, f"/{arm}/scara/move_linear")
+    assert client.wait_for_server(timeout_sec=10)
+    goal = MoveLinear.Goal(position=Point(x=end[0], y=end[1], z=end[2]), yaw=0.3)
+    arms.states[arm].clear()
+    future = client.send_goal_async(goal)
+    assert spin_until_done(arms.ros.executor, future, 10.0) and future.result().accepted
+    result = future.result().get_result_async()
+    assert spin_until_done(arms.ros.executor, result, 20.0)
+    line = result.result().result
+    assert line.success, line.message
+    assert line.position_error < 1e-5 and 0.0 < line.max_path_deviation < 2e-4
+    arms.wait(0.1)
+    points = forward(MODEL, np.array([m.position for m in arms.states[arm]]))[0]
+    axis = (end - start) / np.linalg.norm(end - start)
+    off_line = points - start - np.outer((points - start) @ axis, axis)
+    assert np.linalg.norm(off_line, axis=1).max() < 2e-4
+    for other, before in others.items():
+        np.testing.assert_allclose(arms.position(other), before, atol=1e-9, err_msg=other)
 
 
 def test_every_arm_has_the_trajectory_controller_and_a_status(arms):
