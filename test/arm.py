@@ -18,11 +18,13 @@ from scara_ros.core.arm.model import JOINT_NAMES
 class Arm:
     """Action clients, publishers and the joint states seen by this process."""
 
-    def __init__(self, ros_client) -> None:
+    def __init__(self, ros_client, depth: int = 100) -> None:
+        """``depth``: the joint states kept while this process does not spin (a test that
+        needs every one of a move's states on a loaded machine asks for a few seconds')."""
         self.ros = ros_client
         node = ros_client.node
         self.states: list[JointState] = []
-        node.create_subscription(JointState, "/joint_states", self.states.append, 100)
+        node.create_subscription(JointState, "/joint_states", self.states.append, depth)
         self.move_joints = ActionClient(node, MoveJoints, "/scara/move_joints")
         self.move_to_pose = ActionClient(node, MoveToPose, "/scara/move_to_pose")
         self.trajectory = node.create_publisher(JointTrajectory, "/scara/joint_trajectory", 10)
@@ -37,13 +39,21 @@ class Arm:
             15,
         ), "the simulator did not subscribe to its motion topics"
 
-    def reset(self) -> None:
-        """Reset the arm; return once joint states of the reset arm have come."""
+    def reset(self, home: np.ndarray | None = None) -> None:
+        """Reset the arm; return once joint states of the reset arm have come (with ``home``,
+        the initial positions: once this process has taken every state before the reset,
+        however many a deep history kept)."""
         assert self.ros.call(Trigger, "/scara/reset", Trigger.Request()).success
         self.wait(0.2)
+        if home is not None:
+            assert self.ros.spin_until(lambda: self.at(home), 10.0), "no state of the reset arm"
         self.states.clear()
         self.wait(0.1)
         assert self.ros.spin_until(lambda: len(self.states) >= 3, 10.0), "no /joint_states"
+
+    def at(self, position: np.ndarray) -> bool:
+        """Whether the latest joint state is at ``position``."""
+        return bool(self.states) and np.allclose(self.positions()[-1], position)
 
     def command_velocity(self, velocity: list[float], seconds: float) -> None:
         """Publish joint ``velocity`` every 50 ms for ``seconds``."""

@@ -15,11 +15,12 @@ import pytest
 from arm import Arm
 from conftest import start_node
 from geometry_msgs.msg import Point
+from parameter_client import Parameters
 from rclpy.action import ActionClient
 
 from scara_interfaces.action import MoveJoints, MoveLinear
 from scara_ros.client import spin_until_done
-from scara_ros.core.arm.kinematics import forward
+from scara_ros.core.arm.kinematics import forward, task_jacobian
 from scara_ros.core.arm.model import load_model
 from scara_ros.core.params import config_path, load_params_file
 
@@ -42,7 +43,7 @@ def simulator():
 
 @pytest.fixture(scope="module")
 def arm(ros_client) -> Arm:
-    return Arm(ros_client)
+    return Arm(ros_client, depth=round(10 * RATE))  # every state of a move, even if we stall
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +69,30 @@ def tool_points(arm: Arm) -> np.ndarray:
     return forward(MODEL, arm.positions())[0]
 
 
+def consecutive(arm: Arm) -> np.ndarray:
+    """(N - 1,) True where two joint states came within 2.5 periods of each other: a reader
+    that stalls on a loaded machine loses messages (history depth 100), and the pair around
+    such a gap is no step of the arm."""
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in arm.states])
+    return np.diff(stamps) < 2.5 / RATE
+
+
+def assert_no_velocity_steps(arm: Arm) -> None:
+    """No joint's velocity changes between two consecutive joint states (5 ms apart) by more
+    than 0.25 rad/s or m/s, as test_motion_node requires of joint moves (a line's largest
+    change is 0.06, at the 30 rad/s^2 of joint 4)."""
+    jumps = np.abs(np.diff(arm.velocities(), axis=0))[consecutive(arm)].max(axis=0)
+    assert np.all(jumps < 0.25), f"velocity jumps between 5 ms samples: {jumps}"
+
+
+def tool_speeds(arm: Arm) -> np.ndarray:
+    """(N,) the tool point's speed (m/s) in each joint state, |J(q) qdot|."""
+    jacobian = task_jacobian(MODEL, arm.positions())[:, :3, :]
+    return np.linalg.norm(np.einsum("nij,nj->ni", jacobian, arm.velocities()), axis=1)
+
+
 def test_a_half_metre_line_at_full_speed_stays_on_it_and_arrives(arm, move_linear):
-    arm.reset()
+    arm.reset(START)
     feedback = []
     future = move_linear.send_goal_async(line_goal(ACROSS, 0.8), feedback_callback=feedback.append)
     assert spin_until_done(arm.ros.executor, future, 10.0)
@@ -104,21 +127,21 @@ def test_a_half_metre_line_at_full_speed_stays_on_it_and_arrives(arm, move_linea
 def test_a_vertical_line_is_slowed_to_joint3s_speed_limit_and_its_speed_has_no_steps(
     arm, move_linear
 ):
-    arm.reset()
+    arm.reset(START)
     result = arm.result(arm.send(move_linear, line_goal(DOWN, START_YAW)))
     assert result.success, result.message
     arm.wait(0.1)
-    speed = np.linalg.norm(np.diff(tool_points(arm), axis=0), axis=1) * RATE
+    speed = tool_speeds(arm)
     quill_limit = MODEL.max_velocity[2]  # 0.5 m/s, below linear.max_speed = 1 m/s
     assert quill_limit < LINEAR["linear.max_speed"]
     assert 0.95 * quill_limit < speed.max() < 1.02 * quill_limit
-    accelerations = np.abs(np.diff(speed)) * RATE
-    bound = LINEAR["linear.max_acceleration"] * 1.25  # finite differences of a 5 ms sampling
+    accelerations = (np.abs(np.diff(speed)) * RATE)[consecutive(arm)]
+    bound = LINEAR["linear.max_acceleration"] * 1.25  # the tracking loop's transients on top
     assert accelerations.max() < bound, f"speed steps: {accelerations.max():.3g} m/s^2"
 
 
 def test_cancel_brakes_along_the_line(arm, move_linear):
-    arm.reset()
+    arm.reset(START)
     handle = arm.send(move_linear, line_goal(ACROSS, 0.0))
     arm.wait(0.35)
     cancel = handle.cancel_goal_async()
@@ -130,12 +153,11 @@ def test_cancel_brakes_along_the_line(arm, move_linear):
     assert distances_from(START_POINT, ACROSS, points).max() < PATH_BOUND
     assert np.linalg.norm(points[-1] - ACROSS) > 0.05
     assert np.abs(arm.velocities()[-1]).max() < 1e-3
-    jumps = np.abs(np.diff(arm.velocities(), axis=0)).max()
-    assert jumps < 0.25, f"velocity jumps between 5 ms samples: {jumps}"
+    assert_no_velocity_steps(arm)
 
 
 def test_a_line_preempts_a_joint_move_smoothly(arm, move_linear):
-    arm.reset()
+    arm.reset(START)
     first = arm.send(arm.move_joints, MoveJoints.Goal(positions=[1.0, 1.2, 0.1, 0.5]))
     arm.wait(0.3)
     second = arm.send(move_linear, line_goal(DOWN, START_YAW))
@@ -145,8 +167,22 @@ def test_a_line_preempts_a_joint_move_smoothly(arm, move_linear):
     line = arm.result(second)
     assert line.success, line.message
     assert line.position_error < LINEAR["linear.position_tolerance"]
-    jumps = np.abs(np.diff(arm.velocities(), axis=0)).max(axis=0)
-    assert np.all(jumps < 0.25), f"velocity jumps between 5 ms samples: {jumps}"
+    assert_no_velocity_steps(arm)
+
+
+def test_linear_max_speed_applies_live_and_a_bad_value_is_refused(arm, move_linear, ros_client):
+    parameters = Parameters(ros_client, "/scara_joint_simulator")
+    refused = parameters.set("linear.max_speed", -1.0)
+    assert not refused.successful and "linear.max_speed" in refused.reason
+    assert parameters.set("linear.max_speed", 0.2).successful
+    try:
+        arm.reset(START)
+        result = arm.result(arm.send(move_linear, line_goal(ACROSS, START_YAW)))
+        assert result.success, result.message
+        arm.wait(0.1)
+        assert 0.19 < tool_speeds(arm).max() < 0.2 * 1.02
+    finally:
+        assert parameters.set("linear.max_speed", LINEAR["linear.max_speed"]).successful
 
 
 @pytest.mark.parametrize(
@@ -162,7 +198,7 @@ def test_a_line_preempts_a_joint_move_smoothly(arm, move_linear):
 def test_bad_lines_are_rejected_with_the_reason(
     arm, move_linear, simulator, point, yaw, scaling, reason
 ):
-    arm.reset()
+    arm.reset(START)
     assert not arm.send(move_linear, line_goal(point, yaw, scaling)).accepted
     simulator.wait_for(reason, timeout=5.0)
     arm.wait(0.2)

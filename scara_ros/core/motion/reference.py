@@ -42,7 +42,7 @@ class MotionSource:
     def follow_plan(self, plan: Plan | LinearPath, start_time: float) -> None:
         """Track ``plan`` from simulated time ``start_time`` (s), then hold its end."""
         self.plan, self.start_time, self.following = plan, start_time, False
-        self.max_error = self.max_deviation = 0.0
+        self.elapsed = self.max_error = self.max_deviation = 0.0
 
     def follow_velocity(self, qdot: Sequence[float]) -> str:
         """Track joint velocities from the current reference on; '' or why refused."""
