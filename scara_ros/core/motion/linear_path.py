@@ -106,6 +106,8 @@ class Line:
         bias = task_acceleration_bias(self.model, q, qdot)
         task = [acceleration * rate - b for rate, b in zip(self.rates, bias, strict=True)]
         qddot = task_to_joint_rates(self.model, q, task)
+        if isinstance(q[0], float):  # one sample: the physics step's fast path
+            return JointSample(np.array(q), np.array(qdot), np.array(qddot))
         return JointSample(stacked(q), stacked(qdot), stacked(qddot))
 
     def positions(self, s: Any) -> tuple[Any, ...]:
@@ -229,12 +231,21 @@ class LinearPath:
         return np.array(self.line.positions(self.path_state(self.path_duration)[0]))
 
     def path_state(self, t: float) -> tuple[float, float, float]:
-        """s (m), its speed (m/s) and acceleration (m/s^2) at line time t (s)."""
-        if not self.profile:
-            return 0.0, 0.0, 0.0
+        """s (m), its speed (m/s) and acceleration (m/s^2) at line time t (s): the piece
+        polynomials of :func:`evaluate_pieces` in floats, the physics step's fast path."""
+        starts, p, v, a, j = self._float_pieces
         t = min(max(t, 0.0), self.path_duration)
-        start, trajectory = self.profile[bisect.bisect_right(self._starts, t) - 1]
-        return tuple(values[0] for values in trajectory.at_time(t - start))
+        k = bisect.bisect_right(starts, t) - 1
+        tau = t - starts[k]
+        return (
+            p[k] + tau * (v[k] + tau * (a[k] / 2.0 + tau * j[k] / 6.0)),
+            v[k] + tau * (a[k] + tau * j[k] / 2.0),
+            a[k] + tau * j[k],
+        )
+
+    @cached_property
+    def _float_pieces(self) -> list[list[float]]:
+        return self._pieces[:, 0, :].tolist()
 
     def path_states(self, t: np.ndarray) -> JointSample:
         """s (m), its speed and acceleration at an array (...) of line times (s)."""
@@ -243,15 +254,11 @@ class LinearPath:
         return JointSample(position[..., 0], velocity[..., 0], acceleration[..., 0])
 
     @cached_property
-    def _starts(self) -> list[float]:
-        return [start for start, _ in self.profile]
-
-    @cached_property
     def _pieces(self) -> np.ndarray:
         """(5, 1, K) start (line time, s), s, speed, acceleration, jerk of every piece."""
         if not self.profile:
             return np.array([rest_pieces(0.0)]).transpose(1, 0, 2)
-        ends = [*self._starts[1:], self.path_duration]
+        ends = [*(start for start, _ in self.profile[1:]), self.path_duration]
         parts = []
         for (start, trajectory), end in zip(self.profile, ends, strict=True):
             pieces = np.array([profile_pieces(trajectory.profiles[0][0])]).transpose(1, 0, 2)
