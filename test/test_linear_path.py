@@ -84,7 +84,8 @@ def test_the_reference_is_the_exact_ik_of_a_path_on_the_line(start, move, yaw, s
     target = point + np.array(move)
     result = plan_linear(LIMITS, JointSample.at_rest(start), linear_goal(target, yaw, scaling))
     if not result.success:
-        assert re.match(r"the line (passes \(.+\) m, where|takes)", result.reason), result.reason
+        pattern = r"the (line passes \(.+\) m, where|line takes|target \(.+\) m: )"
+        assert re.match(pattern, result.reason), result.reason
         return
     path = result.plan
     _, sample = dense(path, 2e-3)
@@ -209,17 +210,17 @@ def test_a_line_past_the_base_is_refused_where_joint2_reaches_its_limit():
     assert np.hypot(*point[:2]) == pytest.approx(inner, abs=2e-3)
 
 
-def test_a_line_out_of_reach_is_refused_at_the_reach_boundary():
-    reason = refusal([1.3, 0.3, 0.7])
-    point = named_point(reason)
-    assert "beyond the reach l1 + l2 = 1.0668 m" in reason
-    assert np.hypot(*point[:2]) == pytest.approx(MODEL.reach_max, abs=1e-3)
+@pytest.mark.parametrize("target", [(1.3, 0.3, 0.7), (1e300, 0.0, 0.7), (-1e308, 1e308, 0.7)])
+def test_a_target_out_of_reach_is_refused_before_the_path_is_sampled(target):
+    """(A line between two points in reach stays in it: the reach's disc is convex.)"""
+    reason = refusal(target, yaw=1e308)
+    assert reason.startswith("the target (") and "beyond the reach l1 + l2 = " in reason
 
 
-def test_a_line_below_the_stroke_is_refused_naming_it():
-    reason = refusal(offset(0.0, 0.0, -0.4))
-    assert "outside the stroke" in reason and "joint3" in reason
-    assert named_point(reason)[2] == pytest.approx(MODEL.z_min, abs=1e-3)
+def test_a_target_below_the_stroke_is_refused_naming_it():
+    reason = refusal(offset(0.0, 0.0, -0.4))  # z is linear along a line: only a target leaves
+    assert reason.startswith("the target (") and "outside the stroke" in reason
+    assert "joint3" in reason and f"{MODEL.z_min:.6g}" in reason
 
 
 def test_a_line_through_the_elbow_singularity_margin_is_refused():

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import ruckig
 
-from scara_ros.core.arm.kinematics import manipulability, solve_ik, wrap_angle
+from scara_ros.core.arm.kinematics import manipulability, solve_ik, solve_ik_pose, wrap_angle
 from scara_ros.core.arm.model import joint_errors
 from scara_ros.core.motion.limits import MotionLimits, effective_velocity_scaling
 from scara_ros.core.motion.linear_path import Line, LinearPath, PathLimits, path_profile
@@ -103,8 +103,14 @@ def _plan(limits: MotionLimits, current: JointSample, goal: LinearGoal) -> Linea
 
 def check_line(limits: MotionLimits, line: Line) -> None:
     """Raise RefusedError naming the first sample of ``line`` that is out of reach or stroke,
-    beyond a joint limit, or too near the elbow singularity."""
+    beyond a joint limit, or too near the elbow singularity; first the target itself (so a
+    target far out is refused before the path is sampled)."""
     model = limits.model
+    end_yaw = line.start_yaw + line.turn
+    end = solve_ik_pose(model, line.end, end_yaw, line.elbow, seed=line.start_joints.tolist())
+    if isinstance(end, Verdict):
+        x, y, z = line.end
+        raise RefusedError(f"the target ({x:.6g}, {y:.6g}, {z:.6g}) m: {end.reason}")
     count = max(_MIN_SAMPLES, math.ceil(line.length / CHECK_SPACING) + 1)
     s = np.linspace(0.0, line.length, count)
     *point, yaws = line.poses(s)

@@ -29,7 +29,6 @@ from scara_ros.core.arm.kinematics import (
     forward,
     task_acceleration_bias,
     task_to_joint_rates,
-    wrap_angle,
 )
 from scara_ros.core.arm.model import ScaraModel
 from scara_ros.core.arrays import stacked
@@ -72,8 +71,8 @@ class Line:
         q = np.array(start_joints, dtype=float)
         point, yaw = forward(model, q)
         end = np.array(end, dtype=float)
-        turn = float(wrap_angle(end_yaw - float(yaw)))
-        length = max(float(np.linalg.norm(end - point)), abs(turn) * metres_per_rad)
+        turn = math.remainder(end_yaw - float(yaw), 2.0 * math.pi)  # exact for any finite yaw
+        length = max(math.dist(point.tolist(), end.tolist()), abs(turn) * metres_per_rad)
         elbow = "right" if q[1] >= 0.0 else "left"
         return cls(
             model, q, tuple(point.tolist()), tuple(end.tolist()), float(yaw), turn, length, elbow
