@@ -140,10 +140,23 @@ def test_a_vertical_line_is_slowed_to_joint3s_speed_limit_and_its_speed_has_no_s
     assert accelerations.max() < bound, f"speed steps: {accelerations.max():.3g} m/s^2"
 
 
+def send_and_wait_for(arm: Arm, client: ActionClient, goal, under_way: float):
+    """Send ``goal`` and spin until its feedback says ``under_way`` of it is done (so a
+    stalled machine cannot let it end first); its handle."""
+    feedback = []
+    future = client.send_goal_async(goal, feedback_callback=feedback.append)
+    assert spin_until_done(arm.ros.executor, future, 10.0) and future.result().accepted
+
+    def done() -> bool:
+        return bool(feedback) and feedback[-1].feedback.progress >= under_way
+
+    assert arm.ros.spin_until(done, 20.0), "no progress"
+    return future.result()
+
+
 def test_cancel_brakes_along_the_line(arm, move_linear):
     arm.reset(START)
-    handle = arm.send(move_linear, line_goal(ACROSS, 0.0))
-    arm.wait(0.35)
+    handle = send_and_wait_for(arm, move_linear, line_goal(ACROSS, 0.0, scaling=0.5), 0.3)
     cancel = handle.cancel_goal_async()
     assert spin_until_done(arm.ros.executor, cancel, 10.0)
     result = arm.result(handle)
@@ -158,8 +171,8 @@ def test_cancel_brakes_along_the_line(arm, move_linear):
 
 def test_a_line_preempts_a_joint_move_smoothly(arm, move_linear):
     arm.reset(START)
-    first = arm.send(arm.move_joints, MoveJoints.Goal(positions=[1.0, 1.2, 0.1, 0.5]))
-    arm.wait(0.3)
+    joints = MoveJoints.Goal(positions=[1.0, 1.2, 0.1, 0.5], velocity_scaling=0.3)
+    first = send_and_wait_for(arm, arm.move_joints, joints, 0.2)
     second = arm.send(move_linear, line_goal(DOWN, START_YAW))
     assert second.accepted
     result = arm.result(first)
