@@ -36,12 +36,15 @@ import numpy as np
 
 from scara_ros.core.motion.joint_trajectory import SplineTrajectory, Tolerances, TrajectoryGoal
 from scara_ros.core.motion.limits import MotionLimits
+from scara_ros.core.motion.linear_move import LinearGoal
+from scara_ros.core.motion.linear_path import LinearPath
 from scara_ros.core.motion.plan import Plan, PlanResult
 from scara_ros.core.motion.planner import plan_move, planner_for
 from scara_ros.core.motion.reference import MotionSource
 from scara_ros.core.motion.velocity_follower import VelocityFollower
-from scara_ros.core.outcome import ErrorCode, Outcome
+from scara_ros.core.outcome import ErrorCode, Outcome, Verdict
 from scara_ros.core.physics.computed_torque import ComputedTorqueGains
+from scara_ros.core.physics.payload import Payload, check_payload
 from scara_ros.core.physics.simulation import (
     Reference,
     SimulationSettings,
@@ -72,6 +75,11 @@ class SimulatedArm(Protocol):
 
     @property
     def state(self) -> tuple[list[float], list[float], list[float]]: ...
+
+    @property
+    def payload(self) -> Payload: ...
+
+    def set_payload(self, payload: Payload) -> None: ...
 
     def reset(self) -> None: ...
 
@@ -128,6 +136,13 @@ class MoveGoal:
     mode: str
     scaling: float
 
+    def plan_from(self, limits: MotionLimits, current: JointSample) -> PlanResult:
+        return plan_move(limits, current, self.target, self.mode, self.scaling)
+
+    def joint_tolerance(self, limits: MotionLimits) -> np.ndarray:
+        """(4,) how close each joint must come to the target (rad or m)."""
+        return np.full(4, limits.goal_tolerance)
+
 
 @dataclass(frozen=True, eq=False)
 class Planned:
@@ -154,8 +169,9 @@ class GoalFeedback:
 class ArmSnapshot:
     """The arm after a tick: simulated ``time`` (s), joint state and efforts (N m, N m, N,
     N m), the motion ``reference`` (where new plans start), the limits in force, why the
-    simulation stopped ('' while it runs), the active goal's feedback, and the plan the
-    reference follows with its start (simulated s), if any."""
+    simulation stopped ('' while it runs), the active goal's feedback, the plan the
+    reference follows with its start (simulated s), if any, the payload carried and the
+    controller's model of it (``control.payload_model``)."""
 
     time: float
     position: tuple[float, ...]
@@ -167,7 +183,9 @@ class ArmSnapshot:
     paused: bool
     failure: str
     goal: GoalFeedback | None
-    plan: tuple[Plan | SplineTrajectory, float] | None  # the reference's plan and its start
+    plan: tuple[Plan | SplineTrajectory | LinearPath, float] | None  # the reference's, its start
+    payload: Payload
+    payload_model: str
 
     @property
     def stopped(self) -> str:
@@ -197,7 +215,7 @@ class _ActiveGoal:
     the arm may take to come within them (s; inf: no limit)."""
 
     ticket: Ticket
-    plan: Plan | SplineTrajectory
+    plan: Plan | SplineTrajectory | LinearPath
     start_time: float
     path: Tolerances | None
     goal: Tolerances
@@ -234,7 +252,7 @@ class ArmController:
 
     # --- commands: any thread ------------------------------------------------------------
 
-    def start_goal(self, goal: MoveGoal, planned: Planned | None = None) -> Ticket:
+    def start_goal(self, goal: MoveGoal | LinearGoal, planned: Planned | None = None) -> Ticket:
         """Move to ``goal`` (preempting the active goal); the ticket ends with the goal."""
         return self._submit(self._start_goal, goal, planned)
 
@@ -256,7 +274,8 @@ class ArmController:
         return self._submit(self._command_velocity, velocity)
 
     def reset(self) -> Ticket:
-        """Back to the initial positions at rest, time 0, running, holding them."""
+        """Back to the initial positions at rest, time 0, running, holding them, with no
+        payload."""
         return self._submit(self._reset)
 
     def pause(self, paused: bool) -> Ticket:
@@ -266,6 +285,10 @@ class ArmController:
     def step(self, steps: int) -> Ticket:
         """Advance the paused arm ``steps`` physics steps (1 to one simulated second)."""
         return self._submit(self._step, steps)
+
+    def set_payload(self, payload: Payload) -> Ticket:
+        """Carry ``payload`` from the next step on (mass 0: none), if within the bounds."""
+        return self._submit(self._set_payload, payload)
 
     def reconfigure(
         self, gains: ComputedTorqueGains, settings: SimulationSettings, limits: MotionLimits
@@ -386,6 +409,8 @@ class ArmController:
             simulation.failure,
             self._feedback(q),
             (self.motion.plan, self.motion.start_time) if self.motion.plan else None,
+            simulation.payload,
+            simulation.settings.payload_model,
         )
 
     def _feedback(self, q: Sequence[float]) -> GoalFeedback | None:
@@ -440,15 +465,19 @@ class ArmController:
 
     def _end_goal(self, code: ErrorCode, reason: str) -> None:
         active, self._active = self._active, None
-        active.ticket._complete(self._outcome(code, reason, self.motion.max_error))
+        motion = self.motion
+        outcome = self._outcome(code, reason, motion.max_error, deviation=motion.max_deviation)
+        active.ticket._complete(outcome)
 
     def _preempt(self, by: str) -> None:
         if self._active is not None:
             self._end_goal(ErrorCode.PREEMPTED, f"preempted by {by}")
 
-    def _outcome(self, code: ErrorCode, reason: str, error: float = 0.0, late=()) -> Outcome:
+    def _outcome(
+        self, code: ErrorCode, reason: str, error: float = 0.0, late=(), deviation: float = 0.0
+    ) -> Outcome:
         position = tuple(self.simulation.state[0])
-        return Outcome(code, reason, self.simulation.time, position, error, late)
+        return Outcome(code, reason, self.simulation.time, position, error, late, deviation)
 
     def _refusal(self) -> Outcome | None:
         """The outcome of any motion command while the simulation is stopped."""
@@ -457,7 +486,7 @@ class ArmController:
 
     # --- what each command does (the physics loop) ---------------------------------------
 
-    def _start_goal(self, ticket: Ticket, goal: MoveGoal, planned: Planned | None):
+    def _start_goal(self, ticket: Ticket, goal: MoveGoal | LinearGoal, planned: Planned | None):
         refusal = self._refusal()
         if refusal:
             return refusal
@@ -465,12 +494,11 @@ class ArmController:
         if planned is not None and planned.start is current:
             result = planned.result
         else:
-            result = plan_move(self.limits, current, goal.target, goal.mode, goal.scaling)
+            result = goal.plan_from(self.limits, current)
         if not result.success:
             return self._outcome(result.code, f"could not be planned: {result.reason}")
         limits = self.limits
-        position = np.full(4, limits.goal_tolerance)
-        goal_tolerance = Tolerances(position, np.full(4, math.inf))
+        goal_tolerance = Tolerances(goal.joint_tolerance(limits), np.full(4, math.inf))
         self._start(
             ticket,
             result.plan,
@@ -495,7 +523,7 @@ class ArmController:
     def _start(
         self,
         ticket: Ticket,
-        plan: Plan | SplineTrajectory,
+        plan: Plan | SplineTrajectory | LinearPath,
         delay: float,
         path: Tolerances | None,
         goal: Tolerances,
@@ -562,6 +590,13 @@ class ArmController:
             self._advance(steps)
             reason = self.simulation.failure
         return self._outcome(ErrorCode.REFUSED if reason else ErrorCode.SUCCESSFUL, reason)
+
+    def _set_payload(self, ticket: Ticket, payload: Payload) -> Outcome:
+        verdict = check_payload(payload, self.simulation.settings.payload_limits)
+        if verdict.success:
+            self.simulation.set_payload(payload)
+            verdict = Verdict(ErrorCode.SUCCESSFUL, f"carrying {payload.describe()}")
+        return self._outcome(verdict.code, verdict.reason)
 
     def _reconfigure(
         self,
