@@ -319,6 +319,44 @@ def test_a_finished_move_reads_100_percent_and_never_a_stale_one(page, arm):
     assert percentages(lines) == sorted(percentages(lines)), lines
 
 
+def test_a_linear_move_keeps_the_tool_on_the_straight_line_to_the_pose(page, arm):
+    start, _ = forward(MODEL, arm.positions()[-1])
+    target = np.array(TARGET[:3])
+    direction = (target - start) / np.linalg.norm(target - start)
+    enter_pose(page, *TARGET)
+    record(page, "progress")
+    page.click("#linear")
+    tools, deadline = [], time.monotonic() + 15.0
+    while "reached" not in page.inner_text("#progress"):
+        assert time.monotonic() < deadline, recorded(page, "progress")
+        tools.append(page.evaluate("window.panel.state.tool"))
+        time.sleep(0.02)
+    offsets = np.array(tools) - start
+    along = offsets @ direction
+    off_line = np.linalg.norm(offsets - np.outer(along, direction), axis=1)
+    assert along.max() > 0.5 * np.linalg.norm(target - start)  # seen on its way
+    assert off_line.max() < 0.5e-3, off_line.max()  # the measured tool, drawn at 30 Hz
+    time.sleep(0.3)
+    np.testing.assert_allclose(page.evaluate("window.panel.state.tool"), target, atol=1e-4)
+    lines = this_move(recorded(page, "progress"))
+    assert re.fullmatch(
+        r"linear move: 100 %, reached the target, at most \d+\.\d{3} mm off the line", lines[-1]
+    ), lines
+    to_go = [float(m[1]) for line in lines if (m := re.search(r"([\d.]+) mm to go", line))]
+    assert to_go and to_go == sorted(to_go, reverse=True), lines
+
+
+def test_a_line_the_arm_cannot_follow_shows_where_and_why_and_the_arm_stays(page, arm):
+    before = page_joints(page)
+    enter_pose(page, -0.7, -0.1, 0.7, 0.0)  # past the base: joint 2 would leave its limits
+    page.click("#linear")
+    page.wait_for_function("document.getElementById('message').textContent.length > 0")
+    message = page.inner_text("#message")
+    assert "linear refused: the line passes (" in message and "joint2" in message, message
+    seen = watch(page, 0.5)
+    np.testing.assert_allclose(seen, np.repeat([before], len(seen), axis=0), atol=1e-9, rtol=0)
+
+
 def test_an_ik_refusal_stays_under_the_ik_boxes_until_they_change(page, arm):
     record(page, "message")
     enter_pose(page, 2.0, 0.3, 0.6, 0.0)

@@ -22,7 +22,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
-from scara_interfaces.action import MoveJoints, MoveToPose
+from scara_interfaces.action import MoveJoints, MoveLinear, MoveToPose
 from scara_interfaces.srv import ComputeJacobian, SolveFK, SolveIK
 from scara_ros.core.arm.model import JOINT_NAMES
 from scara_ros.dds import LATCHED
@@ -52,6 +52,8 @@ class GoalState:
     canceling: bool = False  # the panel asked for a cancel
     ended: str = ""  # succeeded, canceled or aborted, as the result says
     message: str = ""  # the result's
+    distance_to_go: float | None = None  # m, a line's last feedback
+    path_deviation: float | None = None  # m, a line's result: its largest distance off it
     handle: object = field(default=None, repr=False)
 
     @property
@@ -84,6 +86,7 @@ class ArmBridge:
         self.jacobian_client = node.create_client(ComputeJacobian, "scara/compute_jacobian")
         self.move_joints = ActionClient(node, MoveJoints, "scara/move_joints")
         self.move_to_pose = ActionClient(node, MoveToPose, "scara/move_to_pose")
+        self.move_linear = ActionClient(node, MoveLinear, "scara/move_linear")
         self.cartesian = node.create_publisher(TwistStamped, "scara/cartesian_velocity_cmd", 10)
         self.joint_velocity = node.create_publisher(JointState, "scara/joint_velocity_cmd", 10)
         node.create_timer(0.2, self.refresh_jacobian)
@@ -209,14 +212,20 @@ def _settle(result: asyncio.Future, finished: Future) -> None:
 def _feedback(state: GoalState, message) -> None:
     if state.ended:
         return  # feedback late behind the result
-    state.active_joint = message.feedback.active_joint
-    state.progress = message.feedback.progress
+    feedback = message.feedback
+    if isinstance(feedback, MoveLinear.Feedback):
+        state.distance_to_go = feedback.distance_to_go
+    else:
+        state.active_joint = feedback.active_joint
+    state.progress = feedback.progress
     state.executing = True
 
 
 def _finished(state: GoalState, done: Future) -> None:
     response = done.result()
     state.message = response.result.message
+    if isinstance(response.result, MoveLinear.Result):
+        state.path_deviation = response.result.max_path_deviation
     if response.status == GoalStatus.STATUS_SUCCEEDED:
         state.progress = 1.0
     state.ended = ENDED.get(response.status, "aborted")

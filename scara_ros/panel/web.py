@@ -17,15 +17,20 @@ from typing import Any
 from aiohttp import WSCloseCode, WSMsgType, web
 from geometry_msgs.msg import Point
 
-from scara_interfaces.action import MoveJoints, MoveToPose
+from scara_interfaces.action import MoveJoints, MoveLinear, MoveToPose
 from scara_interfaces.srv import SolveFK, SolveIK
 from scara_ros.core.arm.kinematics import ELBOWS, IK_METHODS, forward, link_points
 from scara_ros.core.arm.model import JOINT_NAMES, JOINT_UNITS, ScaraModel, joint_vector_error
+from scara_ros.core.motion.limits import load_motion_limits
+from scara_ros.core.motion.linear_move import linear_goal, plan_linear
 from scara_ros.core.motion.planner import MODES
-from scara_ros.core.outcome import RefusedError  # page input that cannot be sent, and why
+from scara_ros.core.outcome import RefusedError, Verdict  # page input refused, and why
+from scara_ros.core.sample import JointSample
 from scara_ros.panel.bridge import ArmBridge
 
 STATE_PERIOD_SEC = 1.0 / 30.0  # the page redraws with every state
+LINEAR = "linear"  # the goal mode the page shows for a straight line
+LIMITS = load_motion_limits()  # the default configuration's, to say why a line is refused
 STATIC = files("scara_ros.panel") / "static"
 FILES = {  # URL path: (file under static/, content type)
     "/": ("index.html", "text/html"),
@@ -129,6 +134,8 @@ def state_data(bridge: ArmBridge, model: ScaraModel) -> dict[str, Any]:
             "active_joint": goal.active_joint,
             "progress": goal.progress,
             "message": goal.message,
+            "distance_to_go": goal.distance_to_go,
+            "path_deviation": goal.path_deviation,
         }
     return data
 
@@ -215,12 +222,17 @@ async def solve_fk(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[
     return {"position": [position.x, position.y, position.z], "yaw": response.yaw}
 
 
-async def move(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[str, Any]:
-    """A simultaneous or sequential move to joints or to a pose (checked first)."""
-    mode = choice(command, "mode", MODES, MODES[0])
+def velocity_scaling(command: dict) -> float:
     scaling = number(command, "scaling")
     if not 0.0 < scaling <= 1.0:
         raise RefusedError(f"velocity_scaling = {scaling} must be in (0, 1]")
+    return scaling
+
+
+async def move(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[str, Any]:
+    """A simultaneous or sequential move to joints or to a pose (checked first)."""
+    mode = choice(command, "mode", MODES, MODES[0])
+    scaling = velocity_scaling(command)
     if command.get("target") == "joints":
         goal = MoveJoints.Goal(positions=joints(model, command), mode=mode)
         client = bridge.move_joints
@@ -239,6 +251,29 @@ async def move(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[str,
     if not accepted:
         raise RefusedError(message)
     return {"accepted": True, "message": message}
+
+
+async def move_linear(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[str, Any]:
+    """A straight line of the tool to the pose of the pose fields; a rejected one says why
+    (the line planned from the arm's last state under the default configuration)."""
+    target, yaw, scaling = point(command), number(command, "yaw"), velocity_scaling(command)
+    goal = MoveLinear.Goal(position=target, yaw=yaw, velocity_scaling=scaling)
+    accepted, message = await bridge.send_goal(bridge.move_linear, goal, LINEAR)
+    if not accepted:
+        raise RefusedError(line_refusal(bridge, [target.x, target.y, target.z], yaw, scaling))
+    return {"accepted": True, "message": message}
+
+
+def line_refusal(bridge: ArmBridge, point: list[float], yaw: float, scaling: float) -> str:
+    """Why the line to ``point`` and ``yaw`` from the arm's last joint state is refused."""
+    goal = linear_goal(point, yaw, scaling)
+    if isinstance(goal, Verdict):
+        return goal.reason
+    if bridge.q is not None:
+        planned = plan_linear(LIMITS, JointSample.at_rest(bridge.q), goal)
+        if not planned.success:
+            return planned.reason
+    return "the simulator rejected the line (its log says why)"
 
 
 async def stop(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[str, Any]:
@@ -269,4 +304,11 @@ async def jog(bridge: ArmBridge, model: ScaraModel, command: dict) -> dict[str, 
     return {"sent": True}
 
 
-HANDLERS = {"ik": solve_ik, "fk": solve_fk, "move": move, "stop": stop, "jog": jog}
+HANDLERS = {
+    "ik": solve_ik,
+    "fk": solve_fk,
+    "move": move,
+    "linear": move_linear,
+    "stop": stop,
+    "jog": jog,
+}

@@ -75,13 +75,16 @@ function onState(state) {
 function goalText(goal, state) {
   const done = `${Math.floor(100 * goal.progress)} %`;
   const move = `${goal.mode} move`;
-  const joint = goal.mode === "sequential" && goal.active_joint > 0
+  let where = goal.mode === "sequential" && goal.active_joint > 0
     ? `, joint ${goal.active_joint}` : "";
+  if (goal.distance_to_go !== null) where = `, ${mm(goal.distance_to_go)} mm to go`;
+  const offLine = goal.path_deviation === null ? ""
+    : `, at most ${mm(goal.path_deviation)} mm off the line`;
   switch (goal.state) {
     case "accepted": return `${move} accepted, starting`;
-    case "executing": return `${move}: moving, ${done}${joint}`;
+    case "executing": return `${move}: moving, ${done}${where}`;
     case "canceling": return `${move}: stopping at ${done}`;
-    case "succeeded": return `${move}: 100 %, ${goal.message}`;
+    case "succeeded": return `${move}: 100 %, ${goal.message}${offLine}`;
     case "canceled": return `${move} canceled at ${done}` + (atRest(state) ? ": the arm is at rest" : "");
     default: return `${move} aborted at ${done}: ${goal.message}`;
   }
@@ -92,6 +95,11 @@ function atRest(state) { return !!state.qd && state.qd.every((v) => Math.abs(v) 
 // Four decimals, never "-0.0000".
 function f(value) {
   const shown = Number(value).toFixed(4);
+  return Number(shown) === 0 ? shown.replace("-", "") : shown;
+}
+// Metres as millimetres, three decimals, never "-0.000".
+function mm(value) {
+  const shown = (1000 * value).toFixed(3);
   return Number(shown) === 0 ? shown.replace("-", "") : shown;
 }
 // Changes the text only when it differs: a live region speaks each change.
@@ -360,6 +368,10 @@ document.getElementById("solve-ik").onclick = () =>
 document.getElementById("solve-fk").onclick = () => send({ op: "fk", ...jointsEntered() });
 document.getElementById("simultaneous").onclick = () => moveCommand("simultaneous");
 document.getElementById("sequential").onclick = () => moveCommand("sequential");
+document.getElementById("linear").onclick = () => {
+  text("message", "");
+  send({ op: "linear", scaling: value("scaling"), ...pose() });
+};
 document.getElementById("stop").onclick = () => send({ op: "stop" });
 // what was solved for other boxes no longer holds once they change
 ["x", "y", "z", "yaw", "method"].forEach((id) =>
