@@ -1,11 +1,13 @@
 """`make demo`: a pick-and-place cycle on the simulated AdeptThree, summarised and recorded.
 
 Starts ``scara_ik_service``, ``scara_jacobian`` and ``scara_joint_simulator`` as child
-processes (DDS kept on this machine, on a domain of its own), then runs each step: the IK
-service solves the target, the Jacobian service rates it (manipulability), and the arm goes
-there by ``move_joints`` (simultaneous or sequential), ``move_to_pose``, or a straight
-Cartesian line of velocity commands (``cartesian_velocity_cmd`` -> ``joint_velocity_cmd``).
-Prints a summary table, writes a PNG figure and an MCAP recording of every topic into
+processes (DDS kept on this machine, on a domain of its own), then runs each step of the
+cycle (approach above the part, straight down, payload on, straight up, across, straight
+down, payload off, straight up): the IK service solves the target, the Jacobian service
+rates it (manipulability), and the arm goes there by ``move_joints``, ``move_to_pose`` or a
+straight line (``move_linear``); ``set_payload`` grips and releases the part. Each line's
+distance from the straight line is measured on ``/scara/ee_pose`` (the tool from the joint
+states). Prints a summary table, writes a PNG figure and an MCAP recording of every topic into
 ``--out``, and stops the children before it exits (status 1 if a step failed). The simulator
 runs with ``publish_tf``, so the recording also holds ``/tf``, ``/tf_static`` and
 ``/robot_description``: Foxglove's 3D panel draws the arm moving.
@@ -37,8 +39,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from scara_interfaces.action import MoveJoints, MoveToPose
-from scara_interfaces.srv import ComputeJacobian, SolveIK
+from scara_interfaces.action import MoveJoints, MoveLinear, MoveToPose
+from scara_interfaces.srv import ComputeJacobian, SetPayload, SolveIK
 from scara_ros.client import call_service, spin_for, spin_until_done
 from scara_ros.dds import LATCHED, isolate_dds
 from scara_ros.processes import NODES, start_nodes, stop_nodes
@@ -50,19 +52,12 @@ CALL_TIMEOUT_SEC = 5.0
 MOVE_TIMEOUT_SEC = 15.0
 STOP_TIMEOUT_SEC = 5.0
 SETTLE_SEC = 0.1  # wait after a move before reading the reached pose
-LINE_SPEED = 0.1  # m/s, top speed of the Cartesian line
-LINE_GAIN = 3.0  # 1/s, proportional gain of the Cartesian line on the pose error
-LINE_PERIOD_SEC = 0.02  # between Cartesian velocity commands
-LINE_TOLERANCE = 0.1e-3  # m and rad: the line has arrived
-SETTLED_SPEED = 0.01  # rad/s and m/s: a measured arm with every joint slower has settled
-PATH_TOLERANCE = 2e-3  # m: largest allowed distance from the straight line
+PATH_TOLERANCE = 0.5e-3  # m: largest distance of the measured tool from a straight line
 ROSOUT = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL)  # + start-up logs
 RECORDED_TOPICS = {
     "/joint_states": (JointState, 100),
     "/scara/ee_pose": (PoseStamped, 100),
     "/scara/ee_twist": (TwistStamped, 100),
-    "/scara/cartesian_velocity_cmd": (TwistStamped, 100),
-    "/scara/joint_velocity_cmd": (JointState, 100),
     "/scara/simulator_status": (DiagnosticStatus, LATCHED),
     "/rosout": (Log, ROSOUT),
     # the arm in Foxglove's 3D panel: the URDF, and its links' transforms (publish_tf)
@@ -94,7 +89,8 @@ class Pose:
 
 @dataclass(frozen=True)
 class Step:
-    """One move of the cycle: ``kind`` is move_joints, move_to_pose or line."""
+    """One step of the cycle: ``kind`` is move_joints, move_to_pose, move_linear or
+    set_payload (at ``target``, the part's ``mass`` in kg on the tool; 0 releases it)."""
 
     name: str
     kind: str
@@ -102,10 +98,17 @@ class Step:
     mode: str = "simultaneous"
     elbow: str = ""
     method: str = "geometric"
+    mass: float = 0.0
 
     @property
     def label(self) -> str:
-        return self.kind if self.kind == "line" else f"{self.kind} {self.mode[:3]}"
+        if self.kind == "set_payload":
+            return f"{self.kind} {self.mass:g} kg"
+        return self.kind if self.kind == "move_linear" else f"{self.kind} {self.mode[:3]}"
+
+    @property
+    def moves(self) -> bool:
+        return self.kind != "set_payload"
 
 
 @dataclass
@@ -119,28 +122,39 @@ class StepResult:
     yaw_error: float
     start: float
     end: float
-    peak_error: float  # action: max tracking error (rad or m); line: path deviation (m)
+    peak_error: float  # joint moves: max tracking error (rad or m); lines: the result's
+    # largest distance from the line (m, the simulator's own)
     manipulability: float  # m^2, at the IK solution of the target
+    origin: np.ndarray  # m: the tool point where the step started
+    off_line: float = math.nan  # m: a line's largest distance measured on /scara/ee_pose
+
+    @property
+    def is_line(self) -> bool:
+        return self.step.kind == "move_linear"
 
 
 PICK = Pose(0.65, 0.35, 0.55, 0.3)
 PLACE = Pose(0.25, -0.6, 0.5, -0.4)
 APPROACH = 0.12  # m above the pick and place poses
+PART_MASS = 2.0  # kg
+PART_CENTER = (0.0, 0.0, 0.04)  # m, in the tool frame: under the tool point
+PART_INERTIA = 0.005  # kg m^2 about the tool axis through its centre
 
 
 def cycle(short: bool) -> list[Step]:
-    """The pick-and-place steps; ``short`` keeps one of each kind of move."""
+    """The pick-and-place steps; ``short`` stops once the part is lifted (~10 s)."""
     above_pick, above_place = PICK.raised(APPROACH), PLACE.raised(APPROACH)
     steps = [
         Step("above pick", "move_joints", above_pick, elbow="right"),
-        Step("down to pick", "line", PICK),
-        Step("lift from pick", "move_to_pose", above_pick),
-        Step("above place", "move_joints", above_place, "sequential", "left", "algebraic"),
-        Step("down to place", "move_to_pose", PLACE),
-        Step("lift from place", "line", above_place),
-        Step("back above pick", "move_to_pose", above_pick, "sequential", "right"),
+        Step("down to pick", "move_linear", PICK),
+        Step("grip", "set_payload", PICK, mass=PART_MASS),
+        Step("lift from pick", "move_linear", above_pick),
+        Step("across", "move_to_pose", above_place, "sequential", "left"),
+        Step("down to place", "move_linear", PLACE),
+        Step("release", "set_payload", PLACE),
+        Step("lift from place", "move_linear", above_place),
     ]
-    return [steps[i] for i in (0, 1, 3, 4)] if short else steps
+    return steps[:4] if short else steps
 
 
 def yaw_of(msg: PoseStamped) -> float:
@@ -152,11 +166,6 @@ def yaw_of(msg: PoseStamped) -> float:
 def angle_error(a: float, b: float) -> float:
     """|a - b| wrapped to [0, pi] (rad)."""
     return abs(math.remainder(a - b, 2 * math.pi))
-
-
-def pose_error(target: Pose, pose: Pose) -> np.ndarray:
-    """(dx, dy, dz, dyaw) from ``pose`` to ``target`` (m, rad, yaw wrapped to [-pi, pi])."""
-    return np.append(target.point - pose.point, math.remainder(target.yaw - pose.yaw, 2 * math.pi))
 
 
 def distance_from_line(point: np.ndarray, origin: np.ndarray, direction: np.ndarray) -> float:
@@ -195,9 +204,15 @@ class Trace:
         """Whether both joint states and tool poses have arrived."""
         return bool(self.positions) and self.last_pose is not None
 
-    def at_rest(self) -> bool:
-        """Whether every joint of the latest joint state is slower than ``SETTLED_SPEED``."""
-        return float(np.abs(self.velocities[-1]).max()) < SETTLED_SPEED
+    def off_line(self, result: StepResult) -> tuple[np.ndarray, np.ndarray]:
+        """Times in the step (s) and distances (m) of the tool poses seen during the line
+        ``result`` from the straight line it ran along."""
+        times, points = np.array(self.pose_times), np.array(self.points)
+        inside = (times >= result.start) & (times <= result.end)
+        origin, target = result.origin, result.step.target.point
+        direction = (target - origin) / np.linalg.norm(target - origin)
+        distances = [distance_from_line(p, origin, direction) for p in points[inside]]
+        return times[inside] - result.start, np.array(distances)
 
     def pose(self) -> Pose:
         """The latest tool pose."""
@@ -206,26 +221,28 @@ class Trace:
 
 
 class Arm:
-    """The demo's ROS side: service and action clients, the line publisher, the trace."""
+    """The demo's ROS side: service and action clients, the trace."""
 
     def __init__(self, node: Node, executor: SingleThreadedExecutor, trace: Trace) -> None:
         self.node, self.executor, self.trace = node, executor, trace
         node.create_subscription(JointState, "/joint_states", trace.on_joint_state, 100)
         node.create_subscription(PoseStamped, "/scara/ee_pose", trace.on_pose, 100)
-        self.twist_pub = node.create_publisher(TwistStamped, "/scara/cartesian_velocity_cmd", 10)
         self.ik = node.create_client(SolveIK, "/scara/solve_ik")
         self.jacobian = node.create_client(ComputeJacobian, "/scara/compute_jacobian")
+        self.payload = node.create_client(SetPayload, "/scara/set_payload")
         self.move_joints = ActionClient(node, MoveJoints, "/scara/move_joints")
         self.move_to_pose = ActionClient(node, MoveToPose, "/scara/move_to_pose")
+        self.move_linear = ActionClient(node, MoveLinear, "/scara/move_linear")
 
     def wait_until_ready(self) -> None:
         """Wait for every service and action server, and the first joint state and tool pose."""
-        for client in (self.ik, self.jacobian):
+        for client in (self.ik, self.jacobian, self.payload):
             if not client.wait_for_service(timeout_sec=STARTUP_TIMEOUT_SEC):
                 raise RuntimeError(f"{client.srv_name} is not available")
         for name, action in (
             ("move_joints", self.move_joints),
             ("move_to_pose", self.move_to_pose),
+            ("move_linear", self.move_linear),
         ):
             if not action.wait_for_server(timeout_sec=STARTUP_TIMEOUT_SEC):
                 raise RuntimeError(f"action /scara/{name} is not available")
@@ -264,17 +281,18 @@ class Arm:
         return q, jac.manipulability
 
     def run(self, step: Step) -> StepResult:
-        """Solve, rate and execute ``step``; measure what it reached."""
+        """Solve, rate and execute ``step``; measure what it reached (and, for a line, how
+        far from it the tool went)."""
         q, manipulability = self.solve(step)
-        start = self.trace.now()
-        if step.kind == "line":
-            success, message, peak = self.line(step.target)
+        start, origin = self.trace.now(), self.trace.pose().point
+        if step.kind == "set_payload":
+            success, message, peak = self.set_payload(step.mass)
         else:
             success, message, peak = self.act(step, q)
         end = self.trace.now()
         spin_for(self.executor, SETTLE_SEC)
         reached = self.trace.pose()
-        return StepResult(
+        result = StepResult(
             step,
             success,
             message,
@@ -284,102 +302,96 @@ class Arm:
             end,
             peak,
             manipulability,
+            origin,
         )
+        if result.is_line:
+            result.off_line = float(self.trace.off_line(result)[1].max(initial=0.0))
+            if result.success and result.off_line > PATH_TOLERANCE:
+                result.success = False
+                result.message = f"left the line by {result.off_line * 1e3:.3f} mm"
+        return result
+
+    def set_payload(self, mass: float) -> tuple[bool, str, float]:
+        """Attach the part (``mass`` kg) to the tool, or release it (0)."""
+        request = SetPayload.Request(mass=mass, inertia=PART_INERTIA if mass else 0.0)
+        if mass:
+            center = request.center_of_mass
+            center.x, center.y, center.z = PART_CENTER
+        answer = self.call(self.payload, request, "set_payload")
+        return answer.success, answer.message, math.nan
 
     def act(self, step: Step, q: list[float]) -> tuple[bool, str, float]:
-        """Execute ``step`` as an action goal; return success, message, max tracking error."""
+        """Execute ``step`` as an action goal; return success, message, and the max tracking
+        error (a line: its largest distance from the line, as the simulator measured it)."""
         if step.kind == "move_joints":
             client, goal = self.move_joints, MoveJoints.Goal(positions=q, mode=step.mode)
+        elif step.kind == "move_linear":
+            client, goal = self.move_linear, MoveLinear.Goal(yaw=step.target.yaw)
         else:
             client = self.move_to_pose
             goal = MoveToPose.Goal(yaw=step.target.yaw, elbow=step.elbow, mode=step.mode)
+        if step.kind != "move_joints":
             goal.position.x, goal.position.y, goal.position.z = step.target.point.tolist()
         handle = self.wait_for(client.send_goal_async(goal), CALL_TIMEOUT_SEC, step.kind)
         if not handle.accepted:
             return False, "goal rejected", math.nan
         answer = self.wait_for(handle.get_result_async(), MOVE_TIMEOUT_SEC, step.kind)
         result = answer.result
+        if step.kind == "move_linear":
+            return result.success, result.message, result.max_path_deviation
         return result.success, result.message, result.max_tracking_error
-
-    def line(self, target: Pose) -> tuple[bool, str, float]:
-        """Drive the tool along the straight line to ``target`` with Cartesian velocity
-        commands (proportional on the pose error, capped at ``LINE_SPEED``); return whether it
-        arrived within ``LINE_TOLERANCE`` on a path within ``PATH_TOLERANCE`` of the line,
-        a message, and the largest distance from the line (m)."""
-        origin = self.trace.pose().point
-        direction = (target.point - origin) / np.linalg.norm(target.point - origin)
-        deviation, deadline = 0.0, time.monotonic() + MOVE_TIMEOUT_SEC
-        while time.monotonic() < deadline:
-            pose = self.trace.pose()
-            deviation = max(deviation, distance_from_line(pose.point, origin, direction))
-            error = pose_error(target, pose)
-            if np.abs(error).max() < LINE_TOLERANCE and self.trace.at_rest():
-                break
-            self.twist_pub.publish(self.twist(error))
-            spin_for(self.executor, LINE_PERIOD_SEC)
-        else:
-            return False, f"not at the target within {MOVE_TIMEOUT_SEC} s", deviation
-        self.twist_pub.publish(self.twist(np.zeros(4)))  # stop now, not at the command timeout
-        if deviation > PATH_TOLERANCE:
-            return False, f"left the line by {deviation * 1e3:.2f} mm", deviation
-        return True, "arrived", deviation
-
-    def twist(self, error: np.ndarray) -> TwistStamped:
-        """Velocity command toward the pose error (dx, dy, dz m, dyaw rad), capped in speed."""
-        velocity = LINE_GAIN * error
-        speed = float(np.linalg.norm(velocity[:3]))
-        if speed > LINE_SPEED:
-            velocity *= LINE_SPEED / speed
-        msg = TwistStamped()
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        msg.header.frame_id = self.trace.last_pose.header.frame_id
-        msg.twist.linear.x, msg.twist.linear.y, msg.twist.linear.z = velocity[:3].tolist()
-        msg.twist.angular.z = float(velocity[3])
-        return msg
 
 
 def summary(results: list[StepResult]) -> str:
     """The summary table: one row per step, errors in mm and mrad, times in s."""
     header = (
-        f"{'#':>2} {'step':16} {'motion':16} {'target x, y, z mm':>21} {'yaw mrad':>8}"
-        f" {'err mm':>7} {'mrad':>6} {'time s':>6} {'peak':>6} {'manip m2':>8}  ok"
+        f"{'#':>2} {'step':16} {'motion':20} {'target x, y, z mm':>21} {'yaw mrad':>8}"
+        f" {'err mm':>7} {'mrad':>6} {'time s':>6} {'peak':>6} {'line mm':>7}"
+        f" {'manip m2':>8}  ok"
     )
     rows = [header, "-" * len(header)]
     for i, r in enumerate(results, start=1):
         t = r.step.target
         rows.append(
-            f"{i:>2} {r.step.name:16} {r.step.label:16}"
+            f"{i:>2} {r.step.name:16} {r.step.label:20}"
             f" {t.x * 1e3:7.1f}{t.y * 1e3:7.1f}{t.z * 1e3:7.1f} {t.yaw * 1e3:8.1f}"
             f" {r.position_error * 1e3:7.3f} {r.yaw_error * 1e3:6.3f} {r.end - r.start:6.2f}"
-            f" {r.peak_error * 1e3:6.2f} {r.manipulability:8.4f}  "
-            + ("yes" if r.success else f"NO: {r.message}")
+            f" {cell(r.peak_error * 1e3, 6, 2)} {cell(r.off_line * 1e3, 7, 4)}"
+            f" {r.manipulability:8.4f}  " + ("yes" if r.success else f"NO: {r.message}")
         )
     rows.append(
-        "peak: largest tracking error of the action (mrad or mm), or distance from the"
-        " straight line (mm)"
+        "peak: largest tracking error of the move (mrad or mm), of a line its largest distance"
+        " from the line as the simulator measured it (mm); line mm: that distance measured"
+        " here on /scara/ee_pose"
     )
     return "\n".join(rows)
+
+
+def cell(value: float, width: int, decimals: int) -> str:
+    """``value`` in a column of ``width``, blank where it does not apply (NaN)."""
+    return " " * width if math.isnan(value) else f"{value:{width}.{decimals}f}"
 
 
 def first_of_each_motion(results: list[StepResult]) -> list[StepResult]:
     """The first step of each kind of motion, in the order they ran."""
     firsts: dict[str, StepResult] = {}
     for result in results:
-        firsts.setdefault(result.step.label, result)
+        if result.step.moves:
+            firsts.setdefault(result.step.label, result)
     return list(firsts.values())
 
 
 def plot(trace: Trace, results: list[StepResult], path: Path) -> None:
-    """PNG: joint positions and velocities over each kind of motion, and the tool path seen
-    from above over the reachable annulus."""
+    """PNG: joint positions and velocities over each kind of motion, each line's distance
+    from the straight line, and the tool path seen from above over the reachable annulus."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     shown = first_of_each_motion(results)
-    figure = plt.figure(figsize=(3.6 * len(shown) + 7, 8), layout="constrained")
-    grid = figure.add_gridspec(2, len(shown) + 2)
+    figure = plt.figure(figsize=(3.6 * len(shown) + 11, 8), layout="constrained")
+    grid = figure.add_gridspec(2, len(shown) + 3)
     times = np.array(trace.joint_times)
     for column, result in enumerate(shown):
         inside = (times >= result.start) & (times <= result.end)
@@ -394,9 +406,24 @@ def plot(trace: Trace, results: list[StepResult], path: Path) -> None:
             if row == 0:
                 axes.set_title(f"{result.step.name}: {result.step.label}", fontsize=10)
                 axes.legend(["joint1", "joint2", "joint3 (m)", "joint4"], fontsize=8)
-    plot_top_view(figure.add_subplot(grid[:, len(shown) :]), trace, results)
+    plot_off_line(figure.add_subplot(grid[:, len(shown)]), trace, results)
+    plot_top_view(figure.add_subplot(grid[:, len(shown) + 1 :]), trace, results)
     figure.savefig(path, dpi=80)
     plt.close(figure)
+
+
+def plot_off_line(axes, trace: Trace, results: list[StepResult]) -> None:
+    """Each line's distance from the straight line (um) over its time, from /scara/ee_pose."""
+    for result in results:
+        if result.is_line:
+            times, distances = trace.off_line(result)
+            axes.plot(times, distances * 1e6, label=f"{result.step.name}")
+    axes.set_xlabel("time in step (s)")
+    axes.set_ylabel("tool distance from the straight line (um)")
+    bound = f"{PATH_TOLERANCE * 1e6:g} um"
+    axes.set_title(f"move_linear: off the line (demo's bound {bound})", fontsize=10)
+    axes.legend(fontsize=8)
+    axes.grid(True, alpha=0.3)
 
 
 def plot_top_view(axes, trace: Trace, results: list[StepResult]) -> None:
@@ -410,7 +437,7 @@ def plot_top_view(axes, trace: Trace, results: list[StepResult]) -> None:
     label = f"reach l1 +- l2: {inner:.3f} .. {outer:.3f} m"
     axes.add_patch(Annulus((0.0, 0.0), outer, outer - inner, alpha=0.15, label=label))
     points, times = np.array(trace.points), np.array(trace.pose_times)
-    for result in results:
+    for result in filter(lambda result: result.step.moves, results):
         inside = (times >= result.start) & (times <= result.end)
         axes.plot(points[inside, 0], points[inside, 1], label=result.step.name)
     for name, pose in (("pick", PICK), ("place", PLACE)):

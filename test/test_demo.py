@@ -26,7 +26,7 @@ from scara_ros.core.arm.frames import (
 from scara_ros.core.arm.kinematics import forward_transform
 from scara_ros.core.arm.model import load_model
 from scara_ros.core.urdf import installed_urdf
-from scara_ros.demo import cycle
+from scara_ros.demo import PATH_TOLERANCE, cycle
 from scara_ros.processes import NODES
 from scara_ros.recording import message_definition
 
@@ -67,6 +67,21 @@ def test_summary_lists_every_step_as_successful(demo):
     assert f"{len(steps)} of {len(steps)} steps succeeded" in run.stdout
 
 
+def test_each_line_row_gives_both_distances_from_the_line_and_a_payload_row_none(demo):
+    run, _ = demo
+    steps = cycle(short=True)
+    assert {"move_linear", "set_payload"} <= {step.kind for step in steps}
+    lines = run.stdout.splitlines()
+    first = next(i for i, line in enumerate(lines) if line.startswith("---")) + 1
+    for row, step in zip(lines[first : first + len(steps)], steps, strict=True):
+        numbers = [float(n) for n in re.findall(r"-?\d+\.\d+", row.split(step.label, 1)[1])]
+        if step.kind == "set_payload":
+            assert len(numbers) == 8, row  # target, errors, time, manipulability: no line
+        elif step.kind == "move_linear":
+            peak, measured = numbers[-3:-1]  # the simulator's and the demo's, mm
+            assert 0.0 <= peak < PATH_TOLERANCE * 1e3 and 0.0 <= measured < PATH_TOLERANCE * 1e3
+
+
 def test_figure_is_a_png_of_sensible_size(demo):
     _, out = demo
     data = (out / "demo.png").read_bytes()
@@ -83,7 +98,7 @@ def test_recording_holds_decodable_joint_states(demo):
         assert reader.get_header().profile == "ros2"
         summary = reader.get_summary()
         channels = {c.topic: c for c in summary.channels.values()}
-        for topic in ("/joint_states", "/scara/ee_pose", "/scara/joint_velocity_cmd"):
+        for topic in ("/joint_states", "/scara/ee_pose", "/scara/ee_twist"):
             assert summary.statistics.channel_message_counts[channels[topic].id] > 0, topic
         schema = summary.schemas[channels["/joint_states"].schema_id]
         assert (schema.name, schema.encoding) == ("sensor_msgs/msg/JointState", "ros2msg")
@@ -120,8 +135,10 @@ def test_recording_has_what_foxgloves_3d_panel_draws_the_arm_from(demo):
         assert schema.data.decode() == message_definition(type_name), topic
         assert channels[topic].message_encoding == "cdr"
     counts = summary.statistics.channel_message_counts
-    assert counts[channels["/tf_static"].id] == counts[channels["/robot_description"].id] == 1
-    assert decoded(out, "/robot_description")[0].data == installed_urdf()
+    assert counts[channels["/tf_static"].id] == 1
+    descriptions = [message.data for message in decoded(out, "/robot_description")]
+    assert descriptions[0] == installed_urdf()  # then again with the part gripped
+    assert len(descriptions) == 2 and '<link name="payload">' in descriptions[1]
 
 
 def test_recorded_tf_is_each_joint_states_links_and_with_tf_static_the_tool_pose(demo):
