@@ -327,7 +327,7 @@ def test_a_linear_move_keeps_the_tool_on_the_straight_line_to_the_pose(page, arm
     record(page, "progress")
     page.click("#linear")
     tools, deadline = [], time.monotonic() + 15.0
-    while "reached" not in page.inner_text("#progress"):
+    while not page.inner_text("#progress").startswith("linear move: 100 %"):
         assert time.monotonic() < deadline, recorded(page, "progress")
         tools.append(page.evaluate("window.panel.state.tool"))
         time.sleep(0.02)
