@@ -19,6 +19,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import rclpy
@@ -80,15 +81,26 @@ def stop(process: subprocess.Popen) -> None:
 
 
 def start_listener(
-    namespaces: list[str], settle: float = SETTLE_SEC, best_effort: bool = False
+    namespaces: list[str],
+    settle: float = SETTLE_SEC,
+    best_effort: bool = False,
+    prefix: Sequence[str] = (),
+    env: dict[str, str] | None = None,
 ) -> subprocess.Popen:
     """A listener process for ``namespaces`` (reliable subscriptions, or best effort as
     robot_state_publisher's and the Jacobian node's) that starts counting ``settle`` s
     after it has heard from each, or, with a negative ``settle``, says 'heard' then and
-    starts once a line comes on its stdin."""
+    starts once a line comes on its stdin. ``prefix`` runs it elsewhere (a host of
+    test/netns.py), with the environment ``env``."""
     reliability = ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
-    command = [sys.executable, __file__, "--listen", str(settle), reliability.name, *namespaces]
-    return subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    listener = [sys.executable, __file__, "--listen", str(settle), reliability.name]
+    return subprocess.Popen(
+        [*prefix, *listener, *namespaces],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
 
 
 def listen(settle: float, reliability: ReliabilityPolicy, namespaces: list[str]) -> None:
