@@ -44,6 +44,16 @@ def test_fast_dds_loads_the_shipped_profile_without_an_error(name: str) -> None:
     assert "Error" not in fast_dds_console(config_path(name))
 
 
+@pytest.mark.parametrize("name", [PROFILE, FLEET_PROFILE])
+def test_the_shipped_profile_leaves_discovery_to_the_environment(name: str) -> None:
+    """Fast DDS makes a participant a client of the discovery server ROS_DISCOVERY_SERVER
+    names only while its profile keeps the simple protocol (test_discovery_server.py runs
+    the nodes so, across hosts that block multicast)."""
+    root = ET.parse(config_path(name)).getroot()
+    protocols = [element.text.strip() for element in root.findall(".//{*}discoveryProtocol")]
+    assert protocols in ([], ["SIMPLE"])
+
+
 def test_the_fleet_profile_has_the_participant_of_the_entry_points() -> None:
     """... but for the scheduling of its sending threads (it publishes asynchronously)."""
 

@@ -3,8 +3,9 @@
 Host A runs the wheel's `fast-discovery-server` and `scara bringup` (IK service, Jacobian
 node, simulator), host B a fleet, host C the `scara` command and probes. Every host drops
 all multicast, so no participant finds another by DDS's own discovery: only through the
-server, whose address each takes from ROS_DISCOVERY_SERVER. Creating namespaces needs root
-and blocking multicast nftables; elsewhere those tests are skipped.
+server, whose address each takes from ROS_DISCOVERY_SERVER. Then the server is killed and
+started again. Creating namespaces needs root and blocking multicast nftables; elsewhere
+those tests are skipped.
 """
 
 from __future__ import annotations
@@ -35,10 +36,10 @@ PORT = 11811  # the server's UDP port (Fast DDS's default): each host has its ow
 DISCOVERY = 20  # s: --timeout of the clients while discovery goes through the server
 START_UP = 120  # s: the fleet compiles its loop (about 6 s) on a machine other runs load
 UNFOUND = 5  # s: --timeout of a client that must find nothing
-# A crashed server's clients still hold it until its lease ends (Fast DDS's default
-# leaseDuration, which fast-discovery-server keeps): restarted sooner, it is not found again.
+# A crashed server's clients hold it until its lease ends (Fast DDS's default leaseDuration,
+# which fast-discovery-server keeps): restarted sooner, it may not be found again.
 SERVER_LEASE = 20.0  # s
-RECOVERED = 30.0  # s from a restart to the first answered call (measured 2-8 s)
+RECOVERED = 30.0  # s from a restart to the first answered call (measured 3.0-7.6 s)
 FLEET_ARM, FLEET_TARGET = "cell1/arm2", [0.4, 0.8, 0.05, 0.2]
 BACK = ["0", "0.5", "0", "0"]  # rad, rad, m, rad: where the moves after a restart go
 WHOLE_GRAPH_PROBE = """
@@ -196,8 +197,8 @@ def seconds_until_answered(host: Host, env: dict[str, str]) -> tuple[float, list
 @on_hosts
 def test_the_server_killed_and_started_again_after_its_lease_is_found_again(hosts, cell, server):
     """New calls from host C reach host A and the fleet on B within RECOVERED s of the
-    restart. (Started again within its lease, the server may not be found again: one
-    stopped by SIGINT was not within 38 s once in eight tries.)"""
+    restart. (Started again within its lease, the server may not be found again, even
+    after a SIGINT: not within 38 s once in eleven tries; docs/discovery.md.)"""
     c, env = hosts[2], via_server(hosts)
     server[0].process.kill()
     server[0].stop()
