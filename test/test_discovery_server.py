@@ -39,7 +39,7 @@ UNFOUND = 5  # s: --timeout of a client that must find nothing
 # A crashed server's clients hold it until its lease ends (Fast DDS's default leaseDuration,
 # which fast-discovery-server keeps): restarted sooner, it may not be found again.
 SERVER_LEASE = 20.0  # s
-RECOVERED = 30.0  # s from a restart to the first answered call (measured 3.0-7.6 s)
+RECOVERED = 30.0  # s from a restart to the first answered call (measured 1.5-7.6 s)
 FLEET_ARM, FLEET_TARGET = "cell1/arm2", [0.4, 0.8, 0.05, 0.2]
 BACK = ["0", "0.5", "0", "0"]  # rad, rad, m, rad: where the moves after a restart go
 WHOLE_GRAPH_PROBE = """
@@ -54,6 +54,28 @@ while time.monotonic() < end:
     rclpy.spin_once(node, timeout_sec=0.1)
 print(json.dumps({"nodes": node.get_node_names(),
                   "topics": [name for name, _ in node.get_topic_names_and_types()]}))
+"""
+
+# Calls /scara/solve_fk once a second for argv[1] s after its first answer (said 'ready'),
+# each within 2 s; then prints how many were answered and how many were not.
+FK_CALLER = """
+import json, sys, time, rclpy
+from scara_interfaces.srv import SolveFK
+rclpy.init()
+node = rclpy.create_node("scara_fk_caller")
+client = node.create_client(SolveFK, "/scara/solve_fk")
+counts, end = {"answered": 0, "lost": 0}, None
+while end is None or time.monotonic() < end:
+    if client.wait_for_service(timeout_sec=2.0):
+        future = client.call_async(SolveFK.Request(positions=[0.1, 0.2, 0.0, 0.0]))
+        rclpy.spin_until_future_complete(node, future, timeout_sec=2.0)
+        if end is None and future.done():
+            print("ready", flush=True)
+            end = time.monotonic() + float(sys.argv[1])
+        elif end is not None:
+            counts["answered" if future.done() else "lost"] += 1
+    time.sleep(1.0)
+print(json.dumps(counts), flush=True)
 """
 
 
@@ -196,16 +218,27 @@ def seconds_until_answered(host: Host, env: dict[str, str]) -> tuple[float, list
 
 @on_hosts
 def test_the_server_killed_and_started_again_after_its_lease_is_found_again(hosts, cell, server):
-    """New calls from host C reach host A and the fleet on B within RECOVERED s of the
+    """A client that had found its server before goes on calling it while the server is
+    down; new calls from host C reach host A and the fleet on B within RECOVERED s of the
     restart. (Started again within its lease, the server may not be found again, even
     after a SIGINT: not within 38 s once in eleven tries; docs/discovery.md.)"""
     c, env = hosts[2], via_server(hosts)
-    server[0].process.kill()
-    server[0].stop()
-    killed = time.monotonic()
-    down = scara(c, "ik", "0.5", "0.3", "0.5", timeout=UNFOUND, **env)
-    assert down.returncode == NO_NODE, down.stderr  # nothing is found while it is down
-    time.sleep(max(0.0, killed + SERVER_LEASE + 5.0 - time.monotonic()))
+    outage = SERVER_LEASE + 5.0
+    command = [*c.prefix, sys.executable, "-c", FK_CALLER, str(outage)]
+    caller = subprocess.Popen(command, stdout=subprocess.PIPE, text=True, env=c.env(**env))
+    try:
+        assert caller.stdout.readline() == "ready\n"
+        server[0].process.kill()
+        server[0].stop()
+        killed = time.monotonic()
+        down = scara(c, "ik", "0.5", "0.3", "0.5", timeout=UNFOUND, **env)
+        assert down.returncode == NO_NODE, down.stderr  # nothing new is found while it is down
+        counts = json.loads(caller.stdout.readline())  # what had found its server talks on
+        assert counts["lost"] == 0 and counts["answered"] >= outage / 2, counts
+    finally:
+        caller.kill()
+        caller.wait()
+    time.sleep(max(0.0, killed + outage - time.monotonic()))
     restarted = time.monotonic()
     server[0] = start_server(hosts[0])
     answered, failures = seconds_until_answered(c, env)
