@@ -167,7 +167,8 @@ def test_the_cli_attaches_and_refuses_a_payload(arm):
     attached = scara("payload", "2", "--com", "0.15", "-0.05", "0.04", "--inertia", "0.01")
     assert attached.returncode == 0, attached.stderr
     assert "carrying 2 kg at (0.15, -0.05, 0.04) m" in attached.stdout
-    assert arm.collect(0.3)[-1].effort[2] - held == pytest.approx(-MASS * GRAVITY, abs=1e-6)
+    loaded = held - MASS * GRAVITY  # N on joint 3; waited for: the states may come late
+    assert arm.ros.spin_until(lambda: abs(arm.states[-1].effort[2] - loaded) < 1e-6, 5.0)
     refused = scara("payload", "30")
     assert refused.returncode == 1 and "payload.max_mass = 25 kg" in refused.stderr
 
