@@ -85,7 +85,8 @@ class ArmInterface:
 
     def status_due(self, snapshot: ArmSnapshot) -> bool:
         """True if the arm's failure or payload changed since the last report."""
-        return snapshot.failure != self.reported or snapshot.payload != self.described
+        # identity, not equality: a tick of a fleet of idle arms compares every arm's
+        return snapshot.failure != self.reported or snapshot.payload is not self.described
 
     def publish_status(self, snapshot: ArmSnapshot, meter: RealTimeMeter, target: float) -> None:
         """Report on the latched status topic: a failure, or how the simulation runs at
@@ -95,7 +96,7 @@ class ArmInterface:
             logger = self.node.get_logger()
             self.handover(lambda: logger.error(f"{failure}; holding the last finite state"))
         self.reported = failure
-        if snapshot.payload != self.described:
+        if snapshot.payload is not self.described:
             self.described = snapshot.payload
             self.description_pub.publish(String(data=self.urdf(snapshot.payload)))
         values = {
