@@ -10,9 +10,11 @@ machine shares. Requests:
   per pose (the project's client, which sends an unanswered request again every second);
 - ``{"op": "move_joints", "positions": [...], "scaling": s, "timeout": s}`` and
   ``{"op": "follow", "points": [[t, q1, q2, d3, q4], ...], "timeout": s}``: one goal, its
-  acceptance (event ``accepted``) and its result, or the stage that timed out;
+  acceptance (event ``accepted``) and its result, or the stage that timed out, and how many
+  times the result was asked for (``asked``);
 - ``{"op": "states", "seconds": s}``: spin while /joint_states arrive;
-- ``{"op": "until_ik", "pose": [...], "timeout": s}``: call until an answer comes.
+- ``{"op": "until_ik", "pose": [...], "timeout": s}``: call until an answer comes; when it
+  came (``answered``, or None).
 
 Every answer carries what arrived on /joint_states meanwhile, on a reliable and on a
 best-effort subscription (``states``), and when the number of /joint_states publishers this
@@ -45,6 +47,7 @@ from scara_interfaces.action import MoveJoints
 from scara_interfaces.srv import SolveIK
 from scara_ros.client import POLL_SEC, call_service, spin_until_done
 from scara_ros.core.names import JOINT_NAMES
+from scara_ros.processes import exit_flushed
 
 if TYPE_CHECKING:
     from netns import Host
@@ -61,20 +64,23 @@ class StateLog:
     """Arrivals on one /joint_states subscription: receive time, stamp, whether finite."""
 
     def __init__(self) -> None:
-        self.arrivals: list[tuple[float, float, bool]] = []
+        self.arrivals: list[tuple[float, float, list[float], bool]] = []
 
     def receive(self, msg: JointState) -> None:
         values = [*msg.position, *msg.velocity, *msg.effort]
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self.arrivals.append((time.time(), stamp, all(map(math.isfinite, values))))
+        finite = all(map(math.isfinite, values))
+        self.arrivals.append((time.time(), stamp, list(msg.position) if finite else [], finite))
 
     def summary(self) -> dict[str, Any]:
-        """Arrivals since the last summary: count, stamps, latencies (s), non-finite count."""
+        """Arrivals since the last summary: when (s), their stamps (s), the finite ones'
+        positions, and how many held a non-finite value."""
         arrivals, self.arrivals = self.arrivals, []
         return {
             "received": [a[0] for a in arrivals],
             "stamps": [a[1] for a in arrivals],
-            "non_finite": sum(not a[2] for a in arrivals),
+            "positions": [a[2] for a in arrivals if a[3]],
+            "non_finite": sum(not a[3] for a in arrivals),
         }
 
 
@@ -241,9 +247,9 @@ def main() -> None:
         if request is None:
             break
         emit(client.answer(request))
-    client.executor.shutdown()
-    client.node.destroy_node()
-    rclpy.shutdown()
+    client.node.destroy_node()  # before the executor's shutdown (rclpy 7.1 can spin for ever)
+    rclpy.try_shutdown()
+    exit_flushed(0)
 
 
 def delivered(far: dict[str, Any], near: dict[str, Any]) -> float:
@@ -253,6 +259,14 @@ def delivered(far: dict[str, Any], near: dict[str, Any]) -> float:
     last = min(far["stamps"][-1], near["stamps"][-1])
     published = {stamp for stamp in near["stamps"] if first <= stamp <= last}
     return len(published.intersection(far["stamps"])) / len(published)
+
+
+def popen_scara(host: Host, *args: str) -> subprocess.Popen:
+    """`scara ARGS` started on ``host`` (python -m scara_ros.cli), its output piped."""
+    command = [*host.prefix, sys.executable, "-m", "scara_ros.cli", *args]
+    return subprocess.Popen(
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=host.env()
+    )
 
 
 class HostClient:
