@@ -13,6 +13,8 @@ machine shares. Requests:
   acceptance (event ``accepted``) and its result, or the stage that timed out, and how many
   times the result was asked for (``asked``);
 - ``{"op": "states", "seconds": s}``: spin while /joint_states arrive;
+- ``{"op": "until_states", "count": n, "timeout": s}``: spin until both subscriptions have
+  ``n`` states;
 - ``{"op": "until_ik", "pose": [...], "timeout": s}``: call until an answer comes; when it
   came (``answered``, or None).
 
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import queue
 import select
 import subprocess
@@ -141,6 +144,15 @@ class Client:
                 }
             )
         return {"calls": calls}
+
+    def op_until_states(self, request: dict[str, Any]) -> dict[str, Any]:
+        deadline = time.monotonic() + request["timeout"]
+        logs = self.logs.values()
+        while any(len(log.arrivals) < request["count"] for log in logs):
+            if time.monotonic() > deadline:
+                break
+            self.executor.spin_once(timeout_sec=POLL_SEC)
+        return {}
 
     def op_until_ik(self, request: dict[str, Any]) -> dict[str, Any]:
         deadline = time.monotonic() + request["timeout"]
@@ -282,6 +294,7 @@ class HostClient:
             text=True,
             env=host.env(),
         )
+        self.unread = b""
         assert self.read(ready_within)["event"] == "ready"
 
     def send(self, op: str, **fields: Any) -> None:
@@ -289,11 +302,17 @@ class HostClient:
         self.process.stdin.flush()
 
     def read(self, within: float) -> dict[str, Any]:
-        """The next line the client prints, within ``within`` s (else the test fails)."""
-        ready, _, _ = select.select([self.process.stdout], [], [], within)
-        assert ready, f"the host client said nothing for {within:g} s"
-        line = self.process.stdout.readline()
-        assert line, f"the host client exited with {self.process.wait()}:\n{self.stderr()}"
+        """The next line the client prints, within ``within`` s (else the test fails). Read
+        from the pipe itself: a buffered reader may hold a line the pipe no longer has."""
+        deadline = time.monotonic() + within
+        while b"\n" not in self.unread:
+            left = deadline - time.monotonic()
+            ready, _, _ = select.select([self.process.stdout], [], [], max(left, 0.0))
+            assert ready, f"the host client said nothing for {within:g} s"
+            chunk = os.read(self.process.stdout.fileno(), 1 << 20)
+            assert chunk, f"the host client exited with {self.process.wait()}:\n{self.stderr()}"
+            self.unread += chunk
+        line, self.unread = self.unread.split(b"\n", 1)
         return json.loads(line)
 
     def answer(self, within: float) -> dict[str, Any]:

@@ -119,8 +119,9 @@ def test_a_goal_goes_on_across_a_cut_and_the_far_host_recovers(hosts, far, near,
 
     answered = far.ask("until_ik", within=RECOVERY + 5, pose=IK_POSE, timeout=RECOVERY)
     assert answered["answered"], f"no IK answer within {RECOVERY:g} s of the link's return"
-    resumed = far.ask("states", within=10, seconds=1.0)
-    assert all(len(log["stamps"]) > 50 for log in resumed["states"].values()), "no states"
+    resumed = far.ask("until_states", within=RECOVERY + 5, count=10, timeout=RECOVERY)
+    streams = {qos: log["received"][9] - up for qos, log in resumed["states"].items()}
+    assert all(t < RECOVERY for t in streams.values()), f"/joint_states back after {streams}"
     graph = [*goal["graph"], *answered["graph"], *resumed["graph"]]
     lost = [t - down for t, count in graph if count == 0]  # /joint_states publishers known
     back = [t - up for t, count in graph if count > 0 and t > down]
@@ -135,7 +136,8 @@ def test_a_goal_goes_on_across_a_cut_and_the_far_host_recovers(hosts, far, near,
     print(
         f"\n{cut:g} s cut: far participant lost after {lost[0] if lost else '-'} s, back"
         f" {back[0] if back else '-'} s after the link; the result {goal['ended'] - up:.2f} s,"
-        f" an IK answer {answered['answered'] - up:.2f} s after, a new scara ik exited"
+        f" an IK answer {answered['answered'] - up:.2f} s after, 10 states on each"
+        f" subscription {max(streams.values()):.2f} s after, a new scara ik exited"
         f" {time.time() - up:.2f} s after"
     )
 
