@@ -35,8 +35,8 @@ LEASE = 20.0  # s: Fast DDS's default lease duration, which config/fastdds.xml k
 START, TARGET = [0.0, 0.5, 0.0, 0.0], [0.6, 1.1, 0.1, -0.5]  # rad, rad, m, rad
 GOAL_SECONDS = 4.0  # the trajectory's length: it ends while the link is down
 CUT_AFTER = 1.0  # s after the goal's acceptance
-RESULT_WITHIN = 5.0  # s after the link returns (measured 0.3-0.5 s)
-RECOVERY = 10.0  # s after the link returns until a call from B is answered (measured ...)
+RESULT_WITHIN = 5.0  # s after the link returns (measured 0.04-0.97 s)
+RECOVERY = 10.0  # s after the link returns until B's calls work (measured up to 4.5 s)
 MAX_PAUSE = 1.0  # s: the longest silence of /joint_states on the simulator's host
 IK_POSE = [float(v) for v in (*forward(MODEL, np.array(TARGET))[0], 0.0)]
 
@@ -115,13 +115,12 @@ def test_a_goal_goes_on_across_a_cut_and_the_far_host_recovers(hosts, far, near,
     assert goal["stage"] == "done", f"timed out waiting for the {goal['stage']}"
     assert goal["error_code"] == 0, goal["message"]
     assert goal["ended"] - up < RESULT_WITHIN
-    assert_the_arm_went_on(near.answer(within=10)["states"]["reliable"], down, up, target)
-
     answered = far.ask("until_ik", within=RECOVERY + 5, pose=IK_POSE, timeout=RECOVERY)
     assert answered["answered"], f"no IK answer within {RECOVERY:g} s of the link's return"
     resumed = far.ask("until_states", within=RECOVERY + 5, count=10, timeout=RECOVERY)
     streams = {qos: log["received"][9] - up for qos, log in resumed["states"].items()}
     assert all(t < RECOVERY for t in streams.values()), f"/joint_states back after {streams}"
+    assert_the_arm_went_on(near.answer(within=10)["states"]["reliable"], down, up, target)
     graph = [*goal["graph"], *answered["graph"], *resumed["graph"]]
     lost = [t - down for t, count in graph if count == 0]  # /joint_states publishers known
     back = [t - up for t, count in graph if count > 0 and t > down]
