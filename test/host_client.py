@@ -35,7 +35,8 @@ import sys
 import tempfile
 import threading
 import time
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import IO, TYPE_CHECKING, Any
 
 import rclpy
 from builtin_interfaces.msg import Duration
@@ -273,6 +274,27 @@ def delivered(far: dict[str, Any], near: dict[str, Any]) -> float:
     return len(published.intersection(far["stamps"])) / len(published)
 
 
+def has_line(text: bytes) -> bool:
+    return b"\n" in text
+
+
+def read_until(
+    pipe: IO, enough: Callable[[bytes], bool], within: float, text: bytes = b""
+) -> bytes:
+    """``text`` and what a process then writes to ``pipe`` until ``enough(everything)``,
+    within ``within`` s (else the test fails). Read from the pipe itself: a buffered reader
+    may hold what the pipe no longer has, unseen by select."""
+    deadline = time.monotonic() + within
+    while not enough(text):
+        left = deadline - time.monotonic()
+        ready, _, _ = select.select([pipe], [], [], max(left, 0.0))
+        assert ready and left > 0, f"nothing more within {within:g} s after {text[-2000:]!r}"
+        chunk = os.read(pipe.fileno(), 1 << 20)
+        assert chunk, f"the process closed its pipe after {text[-2000:]!r}"
+        text += chunk
+    return text
+
+
 def popen_scara(host: Host, *args: str) -> subprocess.Popen:
     """`scara ARGS` started on ``host`` (python -m scara_ros.cli), its output piped."""
     command = [*host.prefix, sys.executable, "-m", "scara_ros.cli", *args]
@@ -302,16 +324,11 @@ class HostClient:
         self.process.stdin.flush()
 
     def read(self, within: float) -> dict[str, Any]:
-        """The next line the client prints, within ``within`` s (else the test fails). Read
-        from the pipe itself: a buffered reader may hold a line the pipe no longer has."""
-        deadline = time.monotonic() + within
-        while b"\n" not in self.unread:
-            left = deadline - time.monotonic()
-            ready, _, _ = select.select([self.process.stdout], [], [], max(left, 0.0))
-            assert ready, f"the host client said nothing for {within:g} s"
-            chunk = os.read(self.process.stdout.fileno(), 1 << 20)
-            assert chunk, f"the host client exited with {self.process.wait()}:\n{self.stderr()}"
-            self.unread += chunk
+        """The next line the client prints, within ``within`` s (else the test fails)."""
+        try:
+            self.unread = read_until(self.process.stdout, has_line, within, self.unread)
+        except AssertionError as error:
+            raise AssertionError(f"host client: {error}\n{self.stderr()}") from None
         line, self.unread = self.unread.split(b"\n", 1)
         return json.loads(line)
 

@@ -11,16 +11,13 @@ are in docs/network.md.
 
 from __future__ import annotations
 
-import os
-import select
-import subprocess
 import time
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
 from conftest import NodeProcess
-from host_client import HostClient, popen_scara
+from host_client import HostClient, popen_scara, read_until
 from netns import NEEDS_ROOT, Host, network
 
 from scara_ros.cli_commands import SILENCE_SEC
@@ -141,24 +138,11 @@ def test_a_goal_goes_on_across_a_cut_and_the_far_host_recovers(hosts, far, near,
     )
 
 
-def wait_for_output(process: subprocess.Popen, marker: str, within: float) -> str:
-    """What ``process`` wrote on stderr until ``marker`` appeared (else the test fails)."""
-    deadline, text = time.monotonic() + within, ""
-    while marker not in text:
-        left = deadline - time.monotonic()
-        ready, _, _ = select.select([process.stderr], [], [], max(left, 0.0))
-        assert ready and left > 0, f"no {marker!r} within {within:g} s: {text}"
-        chunk = os.read(process.stderr.fileno(), 4096).decode(errors="replace")
-        assert chunk, f"scara exited with {process.wait()}: {text}"
-        text += chunk
-    return text
-
-
 def test_scara_move_across_a_cut_exits_with_a_lost_server_and_then_works(hosts, far, near):
     b = hosts[1]
     assert far.ask("move_joints", within=30, positions=START, timeout=20)["success"]
     move = popen_scara(b, "move", "--joints", *map(str, TARGET), "--scaling", "0.2")
-    wait_for_output(move, "%", within=30)  # its goal runs: the progress bar is drawn
+    read_until(move.stderr, lambda text: b"%" in text, within=30)  # the goal runs: its bar
     near.send("states", seconds=8.0)
     down = time.time()
     b.set_link(False)
