@@ -12,13 +12,17 @@ from conftest import BIN, start_node
 from control_msgs.action import FollowJointTrajectory
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point
+from parameter_client import Parameters
 from rclpy.action import ActionClient
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from test_cli import printed_joints, scara
+from test_tf_publisher import MOVING, frames, latched_static, stamp_ns, values
+from tf2_msgs.msg import TFMessage
 
 from scara_interfaces.action import MoveJoints, MoveLinear
 from scara_ros.client import spin_until_done
+from scara_ros.core.arm.frames import joint_transforms
 from scara_ros.core.arm.kinematics import forward
 from scara_ros.core.arm.model import load_model
 from scara_ros.core.params import config_path, load_params_file
@@ -183,6 +187,39 @@ def test_fast_dds_sends_from_batch_scheduled_threads(fleet, arms):
     senders = [t for t in tasks.iterdir() if (t / "comm").read_text().startswith("dds.asyn")]
     assert senders
     assert {os.sched_getscheduler(int(t.name)) for t in senders} == {os.SCHED_BATCH}
+
+
+def test_publish_tf_sends_every_arm_in_one_message_its_frames_under_its_namespace(arms):
+    parameters = Parameters(arms.ros, "/scara_fleet_simulator")
+    received: list[TFMessage] = []
+    arms.ros.node.create_subscription(TFMessage, "/tf", received.append, 100)
+
+    def stamped_alike() -> list[tuple[TFMessage, list[JointState]]]:
+        """Each /tf message with every arm's joint state of its stamp."""
+        states = [{stamp_ns(m.header): m for m in arms.states[arm]} for arm in ARMS]
+        found = []
+        for message in received:
+            stamp = stamp_ns(message.transforms[0].header)
+            if all(stamp in by_stamp for by_stamp in states):
+                found.append((message, [by_stamp[stamp] for by_stamp in states]))
+        return found
+
+    assert parameters.set("publish_tf", True).successful
+    try:
+        assert arms.ros.spin_until(stamped_alike, 10.0), "no /tf stamped as the joint states"
+        static = latched_static(arms.ros)
+    finally:
+        assert parameters.set("publish_tf", False).successful
+    assert frames(static) == [(f"{arm}/link4", f"{arm}/tool0") for arm in ARMS]
+    message, states = stamped_alike()[-1]
+    expected = [(f"{arm}/{j.parent}", f"{arm}/{j.child}") for arm in ARMS for j in MOVING]
+    assert frames(message) == expected
+    translations, quaternions = values(message)
+    for k, state in enumerate(states):
+        expected_translations, expected_quaternions = joint_transforms(MOVING, state.position)
+        rows = slice(k * len(MOVING), (k + 1) * len(MOVING))
+        np.testing.assert_allclose(translations[rows], expected_translations, atol=1e-12)
+        np.testing.assert_allclose(quaternions[rows], expected_quaternions, atol=1e-12)
 
 
 @pytest.mark.parametrize(
