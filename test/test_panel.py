@@ -68,8 +68,10 @@ def open_panel(browser, panel: NodeProcess, port: int):
 def page(browser, simulator, ik_node, jacobian_node):
     port = free_port()
     panel = NodeProcess("scara_panel", "--ros-args", "-p", f"port:={port}")
-    yield open_panel(browser, panel, port)
-    status, output = panel.stop()
+    try:
+        yield open_panel(browser, panel, port)
+    finally:  # also when the page does not open: no panel outlives the module
+        status, output = panel.stop()
     assert status == 0, output
     assert f"http://127.0.0.1:{port}/" in output  # it says where it serves
 
