@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import queue
 import signal
 import subprocess
 import sys
@@ -85,7 +86,7 @@ def start_listener(
     """A listener process for ``namespaces`` (reliable subscriptions, or best effort as
     robot_state_publisher's and the Jacobian node's) that starts counting ``settle`` s
     after it has heard from each, or, with a negative ``settle``, says 'heard' then and
-    starts once a line comes on its stdin."""
+    counts a window for each line that comes on its stdin, until it ends."""
     reliability = ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
     command = [sys.executable, __file__, "--listen", str(settle), reliability.name, *namespaces]
     return subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
@@ -118,20 +119,34 @@ def listen(settle: float, reliability: ReliabilityPolicy, namespaces: list[str])
                         counts[namespace] += 1
             time.sleep(SWEEP_SEC)
 
+    def count_window() -> None:
+        counts.update(dict.fromkeys(namespaces, 0))
+        print("counting", flush=True)
+        start = time.monotonic()
+        sweep_for(WINDOW_SEC)
+        elapsed = time.monotonic() - start
+        print(json.dumps({name: count / elapsed for name, count in counts.items()}), flush=True)
+
     sweep_for(60.0, until=lambda: all(counts.values()))
     if settle >= 0.0:
         sweep_for(settle)  # discovery and start-up settle
-    else:
-        print("heard", flush=True)
-        told = threading.Event()
-        threading.Thread(target=lambda: (sys.stdin.readline(), told.set()), daemon=True).start()
-        sweep_for(float("inf"), until=told.is_set)
-    counts.update(dict.fromkeys(namespaces, 0))
-    print("counting", flush=True)
-    start = time.monotonic()
-    sweep_for(WINDOW_SEC)
-    elapsed = time.monotonic() - start
-    print(json.dumps({name: count / elapsed for name, count in counts.items()}), flush=True)
+        count_window()
+        return
+    print("heard", flush=True)
+    lines: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=read_lines, args=(lines,), daemon=True).start()
+    while True:  # one window for each line, until stdin ends
+        sweep_for(float("inf"), until=lambda: not lines.empty())
+        if not lines.get():
+            return
+        count_window()
+
+
+def read_lines(lines: queue.Queue[str]) -> None:
+    """Put each line of stdin on ``lines``, then '' at its end."""
+    for line in sys.stdin:
+        lines.put(line)
+    lines.put("")
 
 
 def measure(executor, node, count: int) -> None:
