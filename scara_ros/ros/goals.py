@@ -11,6 +11,12 @@ from scara_ros.core.outcome import Outcome
 from scara_ros.core.owner.arm_controller import ArmController, Ticket
 from scara_ros.ros.stop import STOP
 
+# s an ended goal stays with its action server (its handle, result and status) for a result
+# request still to come; clients ask for the result as the goal is accepted. rclpy's default,
+# 900 s, kept every goal of a fleet that took a goal every 0.2 s for a quarter of an hour:
+# its memory grew by 20 MB an hour, and each status message listed them all.
+RESULT_TIMEOUT_SEC = 60
+
 
 class AcceptedGoals:
     """The tickets of accepted goals, from their start until they execute on ``arm``."""

@@ -41,7 +41,7 @@ from scara_ros.core.owner.arm_controller import (
 from scara_ros.ros.checked_goals import CheckedGoals
 from scara_ros.ros.convert import joint_order, joint_vector, solve_pose
 from scara_ros.ros.executor import Handover
-from scara_ros.ros.goals import AcceptedGoals
+from scara_ros.ros.goals import RESULT_TIMEOUT_SEC, AcceptedGoals
 
 FEEDBACK_PERIOD_SEC = 0.05  # wall time between feedback messages
 
@@ -65,6 +65,7 @@ class MotionServer:
                 goal_callback=self.check_goal,
                 handle_accepted_callback=self.start,
                 cancel_callback=lambda _: CancelResponse.ACCEPT,
+                result_timeout=RESULT_TIMEOUT_SEC,
                 callback_group=group,
             )
         node.create_subscription(JointTrajectory, "scara/joint_trajectory", self.on_trajectory, 10)

@@ -43,7 +43,7 @@ from scara_ros.core.outcome import ErrorCode, Outcome, Verdict
 from scara_ros.core.owner.arm_controller import ArmController, ArmSnapshot, Ticket
 from scara_ros.ros.checked_goals import CheckedGoals
 from scara_ros.ros.convert import joint_order, set_time
-from scara_ros.ros.goals import AcceptedGoals
+from scara_ros.ros.goals import RESULT_TIMEOUT_SEC, AcceptedGoals
 from scara_ros.ros.listened import Listened
 
 
@@ -74,6 +74,7 @@ class TrajectoryController:
             goal_callback=self.check_goal,
             handle_accepted_callback=self.start,
             cancel_callback=lambda _: CancelResponse.ACCEPT,
+            result_timeout=RESULT_TIMEOUT_SEC,
             callback_group=ReentrantCallbackGroup(),
         )
         node.create_subscription(
