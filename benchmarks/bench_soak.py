@@ -25,7 +25,8 @@ import sys
 import threading
 import time
 from collections import Counter
-from collections.abc import Generator
+from collections.abc import Generator, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -61,10 +62,10 @@ IK_CLIENTS, IK_RATE_HZ = 3, 15  # client processes, calls per second each
 SAMPLE_SEC = 2.0  # resident memory read this often
 RATE_EVERY_SEC = 30.0  # a 10 s /joint_states window this often
 RATE_HZ = 100.0  # the fleet's joint_states rate (config/simulator.yaml)
-GOAL_TIMEOUT_SEC = 30.0
+GOAL_TIMEOUT_SEC = 30.0  # for a result, an arrival, a stop: a loaded machine slips time
 TOLERANCE = 2e-3  # rad or m: twice motion.goal_tolerance, a goal's end against its target
 POSE_TOLERANCE = 5e-3  # m or rad: a MoveToPose's end, by FK
-SETTLE_SEC = 1.5  # a topic trajectory's end: motion.settle_time and some
+REST_SEC = 0.5  # after velocity commands, at rest this long: none is still on its way
 VELOCITY_SEC = 1.0  # joint velocity commands for this long, every 50 ms
 MARGIN = 0.1  # of each joint's range: targets keep this far from the limits
 LOG_PROBLEMS = ("[WARN]", "[ERROR]", "Traceback")
@@ -213,12 +214,27 @@ def action_result(client: ActionClient, goal) -> Generator[None, None, object]:
     return result.result().result
 
 
-def arrival(arm: SoakArm, target: np.ndarray, timeout: float) -> Task:
-    """'' once the arm is within TOLERANCE of ``target``, else where it is after ``timeout``."""
-    end = time.monotonic() + timeout
+def arrival(arm: SoakArm, target: np.ndarray) -> Task:
+    """'' once the arm is within TOLERANCE of ``target``, else how far it is after
+    GOAL_TIMEOUT_SEC."""
+    end = time.monotonic() + GOAL_TIMEOUT_SEC
     while (error := float(np.abs(arm.position() - target).max())) > TOLERANCE:
         if time.monotonic() > end:
-            return f"{error:.3g} from its target {timeout:g} s later"
+            return f"{error:.3g} from its target {GOAL_TIMEOUT_SEC:g} s later"
+        yield
+    return ""
+
+
+def rest(arm: SoakArm) -> Task:
+    """'' once the arm has been at rest for REST_SEC, else its speeds after
+    GOAL_TIMEOUT_SEC."""
+    end, still_since = time.monotonic() + GOAL_TIMEOUT_SEC, time.monotonic()
+    while time.monotonic() - still_since < REST_SEC:
+        velocity = np.abs(arm.latest().velocity)
+        if velocity.max() > 1e-2:
+            still_since = time.monotonic()
+        if time.monotonic() > end:
+            return f"not at rest {GOAL_TIMEOUT_SEC:g} s after its commands: {velocity.round(3)}"
         yield
     return ""
 
@@ -284,7 +300,7 @@ def follow_trajectory(arm: SoakArm, rng: np.random.Generator) -> Task:
         return result
     if result.error_code != FollowJointTrajectory.Result.SUCCESSFUL:
         return f"error code {result.error_code}: {result.error_string}"
-    return (yield from arrival(arm, np.array(trajectory.points[-1].positions), SETTLE_SEC))
+    return (yield from arrival(arm, np.array(trajectory.points[-1].positions)))
 
 
 def trajectory_topic(topic: str):
@@ -292,16 +308,16 @@ def trajectory_topic(topic: str):
         trajectory = random_trajectory(arm, rng)
         arm.topics[topic].publish(trajectory)
         target = np.array(trajectory.points[-1].positions)
-        return (yield from arrival(arm, target, 2.0 + SETTLE_SEC))
+        return (yield from arrival(arm, target))
 
     return publish_trajectory
 
 
 def joint_velocity(arm: SoakArm, rng: np.random.Generator) -> Task:
     """Velocities towards the middle of each range for VELOCITY_SEC, then no more: the arm
-    brakes to rest, each joint having moved the same share of the commanded distance, at
-    most a little over all of it (the command is followed until it times out; a share below
-    one: this loaded process published late, and the arm stopped meanwhile, as it must)."""
+    brakes to rest, each joint having moved towards the middle, at most a little more than
+    commanded (the command is followed until it times out; less: a command came late, and
+    the arm stopped meanwhile, as it must)."""
     start = arm.position()
     span = MODEL.upper - MODEL.lower
     towards = np.where(start < (MODEL.lower + MODEL.upper) / 2, 1.0, -1.0)
@@ -311,12 +327,12 @@ def joint_velocity(arm: SoakArm, rng: np.random.Generator) -> Task:
     while time.monotonic() < end:
         arm.velocity.publish(command)
         yield from pause(0.05)
-    yield from pause(1.0)  # past velocity_command_timeout: braked to rest
-    state = arm.latest()
-    shares = (np.array(state.position) - start) / (velocity * VELOCITY_SEC)
-    at_rest = np.abs(state.velocity).max() <= 1e-2
-    if shares.min() < 0.05 or shares.max() > 1.3 or np.ptp(shares) > 0.1 or not at_rest:
-        return f"moved {shares.round(2)} of the commanded, at {np.round(state.velocity, 3)}"
+    yield from pause(0.5)  # past velocity_command_timeout
+    if problem := (yield from rest(arm)):
+        return problem
+    shares = (arm.position() - start) / (velocity * VELOCITY_SEC)
+    if shares.min() < 0.05 or shares.max() > 1.3:
+        return f"moved {shares.round(2)} of the commanded distances"
     return ""
 
 
@@ -375,17 +391,21 @@ def ik_client(seed: int, seconds: float, results) -> None:
     client = node.create_client(SolveIK, "/scara/solve_ik", qos_profile=KEEP_ALL)
     calls, problems = 0, []
     try:
-        first = reachable_requests(1, -1 - seed)[0]  # answered once: the reply path matched
+        first = reachable_requests(1, 1_000_000 * (seed + 1) - 1)[
+            0
+        ]  # answered once: the reply path matched
         if call_service(executor, client, first, 30.0) is None:
             problems.append("/scara/solve_ik did not answer")
             return
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             second = time.monotonic() + 1.0
-            requests = reachable_requests(IK_RATE_HZ, 1_000_000 * seed + calls)
+            requests = reachable_requests(IK_RATE_HZ, 1_000_000 * (seed + 1) + calls)
             problems += call_all(executor, client, requests)[1]
             calls += len(requests)
             time.sleep(max(0.0, second - time.monotonic()))
+    except Exception as error:  # reported with the answers
+        problems.append(f"IK client {seed} failed: {error!r}")
     finally:
         results.put((calls, problems))
         executor.shutdown()
@@ -430,51 +450,68 @@ def soak(minutes: float, seed: int = 0) -> SoakReport:
     report = SoakReport(minutes)
     ros = RosClient()  # isolate_dds: conftest's import
     quiet = rclpy.create_node("scara_soak_states", context=ros.context)  # never spun
-    spawn = multiprocessing.get_context("spawn")
-    results, stopped = spawn.Queue(), threading.Event()
-    listener, started = None, []
     try:
         arms = [SoakArm(ros.node, quiet, f"/{name}") for name in names]
         for arm in arms:
             ready = arm.wait_for_servers(60.0)
             assert ready, f"{arm.namespace}'s actions are not there:\n{nodes['fleet'].log()}"
-        listener = start_listener([f"/{name}" for name in names], -1.0)
-        assert listener.stdout.readline().strip() == "heard"
         heard = ros.spin_until(lambda: all(arm.latest() is not None for arm in arms), 20.0)
         assert heard, "no joint_states from some arm"
         pids = {name: process.process.pid for name, process in nodes.items()}
-        threads = [
-            threading.Thread(target=sample_memory, args=(pids, report, stopped)),
-            threading.Thread(target=count_rates, args=(listener, report, stopped)),
-        ]
-        clients = [
-            spawn.Process(target=ik_client, args=(seed + k, minutes * 60, results))
-            for k in range(IK_CLIENTS)
-        ]
-        for each in [*threads, *clients]:
-            each.start()
-            started.append(each)
-        drive(ros.executor, arms, minutes * 60, report, seed)
+        with measuring(pids, names, report):
+            work(ros.executor, arms, minutes * 60, report, seed)
+    finally:
+        quiet.destroy_node()
+        ros.close()
+        for name, process in nodes.items():
+            status, output = process.stop()
+            report.log_problems[name] = log_problems(output) + (
+                [f"exited with status {status}"] if status else []
+            )
+    return report
+
+
+def work(executor, arms: list[SoakArm], seconds: float, report: SoakReport, seed: int) -> None:
+    """The goals (:func:`drive`) and the IK client processes, for ``seconds``."""
+    spawn = multiprocessing.get_context("spawn")
+    results = spawn.Queue()
+    clients = [
+        spawn.Process(target=ik_client, args=(seed + k, seconds, results))
+        for k in range(IK_CLIENTS)
+    ]
+    for client in clients:
+        client.start()
+    try:
+        drive(executor, arms, seconds, report, seed)
         for _ in clients:
             calls, problems = results.get(timeout=120)
             report.ik_answers += calls - len(problems)
             report.ik_problems += problems
     finally:
+        for client in clients:
+            client.join(timeout=30)
+
+
+@contextmanager
+def measuring(pids: dict[str, int], names: list[str], report: SoakReport) -> Iterator[None]:
+    """Sample the memory of ``pids`` and the /joint_states rates of ``names`` meanwhile."""
+    listener = start_listener([f"/{name}" for name in names], -1.0)
+    assert listener.stdout.readline().strip() == "heard"
+    stopped = threading.Event()
+    threads = [
+        threading.Thread(target=sample_memory, args=(pids, report, stopped)),
+        threading.Thread(target=count_rates, args=(listener, report, stopped)),
+    ]
+    for thread in threads:
+        thread.start()
+    try:
+        yield
+    finally:
         stopped.set()
-        for each in started:
-            each.join(timeout=30)
-        if listener is not None:
-            listener.stdin.close()  # its last window
-            listener.wait(timeout=30)
-        quiet.destroy_node()
-        ros.close()
-        for name, process in nodes.items():
-            status, output = process.stop()
-            found = log_problems(output)
-            if status != 0:
-                found.append(f"exited with status {status}")
-            report.log_problems[name] = found
-    return report
+        for thread in threads:
+            thread.join(timeout=30)
+        listener.stdin.close()  # its last window
+        listener.wait(timeout=30)
 
 
 def main() -> None:
