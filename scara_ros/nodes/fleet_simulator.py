@@ -44,7 +44,10 @@ from scara_ros.ros.stop import STOP_TIMEOUT_SEC, spin
 
 PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # rmw_fastrtps_cpp's, read at rclpy.init
 ARMS_PER_EXECUTOR = 10  # see serve()
-THREADS_PER_EXECUTOR = 4  # goals overlapping in preemptions and cancels, services
+# An executing goal holds a thread until it ends: one per arm, two while one preempts
+# another, and a few for services and topics. With 4, four arms' goals held them all and
+# the other arms' velocity commands and trajectories waited seconds (bench_soak).
+THREADS_PER_EXECUTOR = 2 * ARMS_PER_EXECUTOR + 4
 NO_TYPE_DESCRIPTION_SERVICE = Parameter("start_type_description_service", value=False)
 _NAMESPACE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(/[A-Za-z_][A-Za-z0-9_]*)*")
 
