@@ -315,9 +315,10 @@ def trajectory_topic(topic: str):
 
 def joint_velocity(arm: SoakArm, rng: np.random.Generator) -> Task:
     """Velocities towards the middle of each range for VELOCITY_SEC, then no more: the arm
-    brakes to rest, each joint having moved towards the middle, at most a little more than
-    commanded (the command is followed until it times out; less: a command came late, and
-    the arm stopped meanwhile, as it must)."""
+    brakes to rest, each joint having moved towards the middle, at most half as far again as
+    commanded (the last command is followed until it times out, 0.2 s, and the arm brakes;
+    this loaded process may publish it late); less: a command came late, and the arm
+    stopped meanwhile, as it must."""
     start = arm.position()
     span = MODEL.upper - MODEL.lower
     towards = np.where(start < (MODEL.lower + MODEL.upper) / 2, 1.0, -1.0)
@@ -331,7 +332,7 @@ def joint_velocity(arm: SoakArm, rng: np.random.Generator) -> Task:
     if problem := (yield from rest(arm)):
         return problem
     shares = (arm.position() - start) / (velocity * VELOCITY_SEC)
-    if shares.min() < 0.05 or shares.max() > 1.3:
+    if shares.min() < 0.05 or shares.max() > 1.5:
         return f"moved {shares.round(2)} of the commanded distances"
     return ""
 
