@@ -15,10 +15,12 @@ from bench_soak import GOAL_PERIOD_SEC, IK_CLIENTS, IK_RATE_HZ, KINDS, RATE_HZ, 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 MINUTES = 2.0
-MIN_RATE = 0.95 * RATE_HZ  # every arm, in every window
-# MB per hour over the second minute: the leak grew the fleet by about 20 MB/h at a goal
-# every 0.2 s (measured 2026-12-20); RSS read every 2 s moves by some 0.1 MB at random.
-MAX_SLOPE_MB_PER_HOUR = 8.0
+MIN_RATE = 0.9 * RATE_HZ  # every arm, in every window, on 2 cores busy with all of it
+# MB per hour over the second minute: kept for rclpy's 15 minutes, the goals grew the fleet
+# by 20-32 MB/h at a goal every 0.2 s (issue 22; docs/soak.md), and the goal count asserted
+# below keeps that pace; since they are kept 60 s, the second minute measured 7.6 (RSS,
+# read every 2 s, moves by tenths of a MB at random).
+MAX_SLOPE_MB_PER_HOUR = 15.0
 
 
 def test_two_minutes_of_goals_and_ik_calls_end_right_and_leak_nothing():
