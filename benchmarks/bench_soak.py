@@ -43,6 +43,7 @@ from scara_interfaces.action import MoveJoints, MoveToPose
 from scara_ros.client import call_service, wait_until
 from scara_ros.core.arm.kinematics import forward
 from scara_ros.core.arm.model import JOINT_NAMES
+from scara_ros.core.params import config_path, load_params_file
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 
@@ -61,7 +62,7 @@ GOAL_PERIOD_SEC = 0.2  # a new goal on some idle arm this often
 IK_CLIENTS, IK_RATE_HZ = 3, 15  # client processes, calls per second each
 SAMPLE_SEC = 2.0  # resident memory read this often
 RATE_EVERY_SEC = 30.0  # a 10 s /joint_states window this often
-RATE_HZ = 100.0  # the fleet's joint_states rate (config/simulator.yaml)
+RATE_HZ = load_params_file(config_path("simulator.yaml"))["publish_rate"]  # every arm's
 GOAL_TIMEOUT_SEC = 30.0  # for a result, an arrival, a stop: a loaded machine slips time
 TOLERANCE = 2e-3  # rad or m: twice motion.goal_tolerance, a goal's end against its target
 POSE_TOLERANCE = 5e-3  # m or rad: a MoveToPose's end, by FK
