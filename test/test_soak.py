@@ -1,4 +1,4 @@
-"""Soak, two minutes: benchmarks/bench_soak.py's fleet of 20 arms, IK service and Jacobian
+"""Soak, five minutes: benchmarks/bench_soak.py's fleet of 20 arms, IK service and Jacobian
 node under a stream of goals of every kind and IK calls from three client processes."""
 
 from __future__ import annotations
@@ -14,13 +14,13 @@ from bench_soak import GOAL_PERIOD_SEC, IK_CLIENTS, IK_RATE_HZ, KINDS, RATE_HZ, 
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-MINUTES = 2.0
+# Five minutes, not two: the fleet's memory rises for its first minutes whatever the code
+# (the goals kept 60 s filling, the executors' threads starting), 19 MB/h over the second
+# minute of the fixed fleet's hour, as fast as the leak; over minutes 2.5-5, the issue's
+# window, the leak grew the fleet +19.6 MB/h and the fixed fleet 3-7 (docs/soak.md).
+MINUTES = 5.0
 MIN_RATE = 0.9 * RATE_HZ  # every arm, in every window, on 2 cores busy with all of it
-# MB per hour over the second minute: kept for rclpy's 15 minutes, the goals grew the fleet
-# by 20-32 MB/h at a goal every 0.2 s (issue 22; docs/soak.md), and the goal count asserted
-# below keeps that pace; since they are kept 60 s, the second minute measured 7.6 (RSS,
-# read every 2 s, moves by tenths of a MB at random).
-MAX_SLOPE_MB_PER_HOUR = 15.0
+MAX_SLOPE_MB_PER_HOUR = 10.0  # over the second half (RSS, read every 2 s, moves at random)
 
 
 def test_two_minutes_of_goals_and_ik_calls_end_right_and_leak_nothing():
