@@ -12,6 +12,7 @@ one idle arm is the 1-process figure (target: at most a third of 0.08 CPU s per 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -184,7 +185,8 @@ def measure(executor, node, count: int) -> None:
 
 def main() -> None:
     if sys.argv[1:2] == ["--listen"]:
-        listen(float(sys.argv[2]), ReliabilityPolicy[sys.argv[3]], sys.argv[4:])
+        with contextlib.suppress(KeyboardInterrupt):  # stop() between windows
+            listen(float(sys.argv[2]), ReliabilityPolicy[sys.argv[3]], sys.argv[4:])
         return
     isolate_dds()
     rclpy.init()
