@@ -12,8 +12,10 @@ one idle arm is the 1-process figure (target: at most a third of 0.08 CPU s per 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import queue
 import signal
 import subprocess
 import sys
@@ -90,8 +92,8 @@ def start_listener(
     """A listener process for ``namespaces`` (reliable subscriptions, or best effort as
     robot_state_publisher's and the Jacobian node's) that starts counting ``settle`` s
     after it has heard from each, or, with a negative ``settle``, says 'heard' then and
-    starts once a line comes on its stdin. ``prefix`` runs it elsewhere (a host of
-    test/netns.py), with the environment ``env``."""
+    counts a window for each line that comes on its stdin, until it ends. ``prefix`` runs
+    it elsewhere (a host of test/netns.py), with the environment ``env``."""
     reliability = ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
     listener = [sys.executable, __file__, "--listen", str(settle), reliability.name]
     return subprocess.Popen(
@@ -130,20 +132,34 @@ def listen(settle: float, reliability: ReliabilityPolicy, namespaces: list[str])
                         counts[namespace] += 1
             time.sleep(SWEEP_SEC)
 
+    def count_window() -> None:
+        counts.update(dict.fromkeys(namespaces, 0))
+        print("counting", flush=True)
+        start = time.monotonic()
+        sweep_for(WINDOW_SEC)
+        elapsed = time.monotonic() - start
+        print(json.dumps({name: count / elapsed for name, count in counts.items()}), flush=True)
+
     sweep_for(60.0, until=lambda: all(counts.values()))
     if settle >= 0.0:
         sweep_for(settle)  # discovery and start-up settle
-    else:
-        print("heard", flush=True)
-        told = threading.Event()
-        threading.Thread(target=lambda: (sys.stdin.readline(), told.set()), daemon=True).start()
-        sweep_for(float("inf"), until=told.is_set)
-    counts.update(dict.fromkeys(namespaces, 0))
-    print("counting", flush=True)
-    start = time.monotonic()
-    sweep_for(WINDOW_SEC)
-    elapsed = time.monotonic() - start
-    print(json.dumps({name: count / elapsed for name, count in counts.items()}), flush=True)
+        count_window()
+        return
+    print("heard", flush=True)
+    lines: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=read_lines, args=(lines,), daemon=True).start()
+    while True:  # one window for each line, until stdin ends
+        sweep_for(float("inf"), until=lambda: not lines.empty())
+        if not lines.get():
+            return
+        count_window()
+
+
+def read_lines(lines: queue.Queue[str]) -> None:
+    """Put each line of stdin on ``lines``, then '' at its end."""
+    for line in sys.stdin:
+        lines.put(line)
+    lines.put("")
 
 
 def measure(executor, node, count: int) -> None:
@@ -181,7 +197,8 @@ def measure(executor, node, count: int) -> None:
 
 def main() -> None:
     if sys.argv[1:2] == ["--listen"]:
-        listen(float(sys.argv[2]), ReliabilityPolicy[sys.argv[3]], sys.argv[4:])
+        with contextlib.suppress(KeyboardInterrupt):  # stop() between windows
+            listen(float(sys.argv[2]), ReliabilityPolicy[sys.argv[3]], sys.argv[4:])
         return
     isolate_dds()
     rclpy.init()
