@@ -35,7 +35,7 @@ import sys
 import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import IO, TYPE_CHECKING, Any
 
 import rclpy
@@ -358,6 +358,18 @@ class HostClient:
         output = self.stderr()
         self.errors.close()
         return self.process.returncode, output
+
+
+def connected(host: Host, ik_pose: list[float] | None = None) -> Iterator[HostClient]:
+    """A client on ``host`` for a fixture, once it has an IK answer for ``ik_pose`` (x, y, z
+    in m, yaw in rad) if one is given; after it, the client must end cleanly."""
+    client = HostClient(host)
+    if ik_pose is not None:
+        answer = client.ask("until_ik", within=40, pose=ik_pose, timeout=30)
+        assert answer["answered"], f"{host.netns} never reached the IK service"
+    yield client
+    status, errors = client.close()
+    assert status == 0, errors
 
 
 if __name__ == "__main__":

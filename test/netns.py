@@ -103,6 +103,16 @@ class Host:
         return subprocess.run(command, capture_output=True, text=True, check=check)
 
 
+def serving(host: Host, *entry_points: str) -> Iterator[dict[str, NodeProcess]]:
+    """The nodes ``entry_points`` started on ``host``, for a fixture: after it, each must
+    stop cleanly (status 0), so none died on the way."""
+    started = {name: host.start(name) for name in entry_points}
+    yield started
+    for name, node in started.items():
+        status, output = node.stop()
+        assert status == 0, f"{name} exited with {status}:\n{output}"
+
+
 def ip(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(["ip", *args], capture_output=True, text=True, check=True)
 

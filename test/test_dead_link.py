@@ -17,8 +17,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from conftest import NodeProcess
-from host_client import HostClient, popen_scara, read_until
-from netns import NEEDS_ROOT, Host, network
+from host_client import HostClient, connected, popen_scara, read_until
+from netns import NEEDS_ROOT, Host, network, serving
 
 from scara_ros.cli_commands import SILENCE_SEC
 from scara_ros.core.arm.kinematics import forward
@@ -46,32 +46,18 @@ def hosts(tmp_path_factory) -> Iterator[list[Host]]:
 
 @pytest.fixture(scope="module")
 def nodes(hosts) -> Iterator[dict[str, NodeProcess]]:
-    a, _ = hosts
-    started = {name: a.start(name) for name in ("scara_ik_service", "scara_joint_simulator")}
-    yield started
-    for name, node in started.items():  # no node died on the way: each stops cleanly now
-        status, output = node.stop()
-        assert status == 0, f"{name} exited with {status}:\n{output}"
-
-
-def host_client(host: Host) -> Iterator[HostClient]:
-    client = HostClient(host)
-    answer = client.ask("until_ik", within=40, pose=IK_POSE, timeout=30)
-    assert answer["answered"], "the IK service was never reached"
-    yield client
-    status, errors = client.close()
-    assert status == 0, errors
+    yield from serving(hosts[0], "scara_ik_service", "scara_joint_simulator")
 
 
 @pytest.fixture(scope="module")
 def far(hosts, nodes) -> Iterator[HostClient]:
-    yield from host_client(hosts[1])
+    yield from connected(hosts[1], IK_POSE)
 
 
 @pytest.fixture(scope="module")
 def near(hosts, nodes) -> Iterator[HostClient]:
     """A listener on the simulator's host: what happens there while B is cut off."""
-    yield from host_client(hosts[0])
+    yield from connected(hosts[0], IK_POSE)
 
 
 def pull_cable(host: Host, seconds: float) -> tuple[float, float]:

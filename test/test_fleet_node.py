@@ -162,7 +162,8 @@ def test_an_arm_of_the_fleet_runs_a_straight_line(arms, ros_client):
     off_line = points - start - np.outer((points - start) @ axis, axis)
     assert np.linalg.norm(off_line, axis=1).max() < 2e-4
     for other, before in others.items():
-        np.testing.assert_allclose(arms.position(other), before, atol=1e-9, err_msg=other)
+        # 1e-6: an arm may still settle by nanometres from an earlier test's goal
+        np.testing.assert_allclose(arms.position(other), before, atol=1e-6, err_msg=other)
 
 
 def test_every_arm_has_the_trajectory_controller_and_a_status(arms):
@@ -204,6 +205,8 @@ def test_publish_tf_sends_every_arm_in_one_message_its_frames_under_its_namespac
                 found.append((message, [by_stamp[stamp] for by_stamp in states]))
         return found
 
+    for states in arms.states.values():  # the module's states so far: slow to search
+        states.clear()
     assert parameters.set("publish_tf", True).successful
     try:
         assert arms.ros.spin_until(stamped_alike, 10.0), "no /tf stamped as the joint states"

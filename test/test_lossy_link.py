@@ -15,8 +15,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 from conftest import NodeProcess
-from host_client import HostClient, delivered
-from netns import NEEDS_NFT, NEEDS_ROOT, Host, network
+from host_client import HostClient, connected, delivered
+from netns import NEEDS_NFT, NEEDS_ROOT, Host, network, serving
 
 from scara_ros.core.arm.kinematics import forward
 from scara_ros.core.arm.model import load_model
@@ -53,31 +53,18 @@ def hosts(tmp_path_factory) -> Iterator[list[Host]]:
 
 @pytest.fixture(scope="module")
 def nodes(hosts) -> Iterator[dict[str, NodeProcess]]:
-    a, _ = hosts
-    started = {name: a.start(name) for name in ("scara_ik_service", "scara_joint_simulator")}
-    yield started
-    for name, node in started.items():  # no node died on the way: each stops cleanly now
-        status, output = node.stop()
-        assert status == 0, f"{name} exited with {status}:\n{output}"
+    yield from serving(hosts[0], "scara_ik_service", "scara_joint_simulator")
 
 
 @pytest.fixture(scope="module")
 def far(hosts, nodes) -> Iterator[HostClient]:
-    client = HostClient(hosts[1])
-    answer = client.ask("until_ik", within=40, pose=pose(CONFIGURATIONS[0]), timeout=30)
-    assert answer["answered"], "host B never reached the IK service"
-    yield client
-    status, errors = client.close()
-    assert status == 0, errors
+    yield from connected(hosts[1], pose(CONFIGURATIONS[0]))
 
 
 @pytest.fixture(scope="module")
 def near(hosts, nodes) -> Iterator[HostClient]:
     """A client on the simulator's host: what was published (the link is not crossed)."""
-    client = HostClient(hosts[0])
-    yield client
-    status, errors = client.close()
-    assert status == 0, errors
+    yield from connected(hosts[0])
 
 
 @pytest.fixture(params=LOSSES, ids=[f"{loss}%" for loss in LOSSES])

@@ -311,8 +311,10 @@ def test_a_finished_move_reads_100_percent_and_never_a_stale_one(page, arm):
     for k, value in enumerate((0.4, 1.0, 0.12, -0.4), start=1):
         page.fill(f"#q{k}", str(value))
     move_to_the_end(page, "simultaneous")
-    arm.wait(0.3)
-    np.testing.assert_allclose(arm.positions()[-1], [0.4, 1.0, 0.12, -0.4], atol=2e-3)
+    target = np.array([0.4, 1.0, 0.12, -0.4])
+    # the page can read 'reached' before this process has taken the last states
+    arm.ros.spin_until(lambda: np.abs(arm.positions()[-1] - target).max() < 2e-3, timeout=2.0)
+    np.testing.assert_allclose(arm.positions()[-1], target, atol=2e-3)
     lines = this_move(recorded(page, "progress"))
     assert lines[-1] == "simultaneous move: 100 %, reached the target", lines
     assert all(line.startswith("simultaneous move: 100 %") for line in lines if "reached" in line)
