@@ -39,6 +39,7 @@ from scara_ros.ros.executor import PoolExecutor
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 STOP_TIMEOUT_SEC = 2.0  # for the callbacks running at STOP to end (a goal's within a period)
 DRAIN_POLL_SEC = 0.05
+ACTION_FLUSH_SEC = 0.2  # before an action's writers go (a client missed an abort without it)
 EVENTS_POLL_SEC = 0.1
 TEARDOWN_TIMEOUT_SEC = 1.0  # destroy_node + try_shutdown: under 0.2 s but 1 in 330 (load)
 
@@ -136,9 +137,11 @@ def destroy(node: Node) -> None:
     """Destroy ``node`` and its action servers and clients. rclpy's ``destroy_node`` leaves
     them, and their handles keep the node's alive: its DDS participant, and the participant's
     shared-memory files in /dev/shm, outlived a simulator stopped by SIGINT (4 files a run)."""
-    for waitable in list(node.waitables):
-        if isinstance(waitable, ActionServer | ActionClient):
-            waitable.destroy()
+    actions = [w for w in node.waitables if isinstance(w, ActionServer | ActionClient)]
+    if actions:  # a goal's last result or status may still be on its way out of its writer
+        time.sleep(ACTION_FLUSH_SEC)
+    for action in actions:
+        action.destroy()
     node.destroy_node()
 
 
